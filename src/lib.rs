@@ -1,0 +1,7 @@
+//! quadsim: a simulator of the robust approximate-optimal trajectory-tracking controller for quadrotors
+//! (adaptive-dynamic-programming critics with disturbance observers, Aerospace 2024).
+//!
+//! Data flows one way (see `ARCHITECTURE.md`):
+//! scenario -> simulation (model, reference, disturbance, control) -> telemetry -> views.
+
+pub mod telemetry;

@@ -4,4 +4,11 @@
 //! Data flows one way (see `ARCHITECTURE.md`):
 //! scenario -> simulation (model, reference, disturbance, control) -> telemetry -> views.
 
+pub mod control;
+pub mod disturbance;
+pub mod export;
+pub mod model;
+pub mod reference;
+pub mod scenario;
+pub mod sim;
 pub mod telemetry;

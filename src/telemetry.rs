@@ -11,7 +11,7 @@ pub const POSITION_BASIS_LEN: usize = 9;
 pub const ATTITUDE_BASIS_LEN: usize = 33;
 
 /// Everything the closed loop computes at one instant.
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Sample {
     /// Simulated time, s.
     pub t: f64,
@@ -47,7 +47,8 @@ pub struct Sample {
     /// Position critic weights W_c1.
     pub w_c1: [f64; POSITION_BASIS_LEN],
     /// Attitude critic weights W_c2.
-    pub w_c2: Vec<f64>,
+    #[serde(with = "array33")]
+    pub w_c2: [f64; ATTITUDE_BASIS_LEN],
     /// PWM commanded by the controller (before saturation).
     pub pwm_cmd: [f64; 4],
     /// PWM the motors receive (clamped to [0, 1]).
@@ -105,5 +106,63 @@ impl Recording {
         }
         let i = self.samples.partition_point(|s| s.t <= t);
         Some(i.saturating_sub(1))
+    }
+}
+
+impl Default for Sample {
+    fn default() -> Self {
+        Self {
+            t: 0.0,
+            position: [0.0; 3],
+            velocity: [0.0; 3],
+            attitude: [0.0; 3],
+            body_rates: [0.0; 3],
+            position_ref: [0.0; 3],
+            velocity_ref: [0.0; 3],
+            attitude_ref: [0.0; 3],
+            body_rates_ref: [0.0; 3],
+            e1: [0.0; 6],
+            e2: [0.0; 6],
+            d_p: [0.0; 3],
+            d_p_hat: [0.0; 3],
+            d_a: [0.0; 3],
+            d_a_hat: [0.0; 3],
+            w_c1: [0.0; POSITION_BASIS_LEN],
+            w_c2: [0.0; ATTITUDE_BASIS_LEN],
+            pwm_cmd: [0.0; 4],
+            pwm: [0.0; 4],
+            thrust: 0.0,
+            torque: [0.0; 3],
+            force_world: [0.0; 3],
+            hjb_residual: [0.0; 2],
+            pi_flag: [false; 2],
+            saturated: [false; 4],
+            probing: false,
+        }
+    }
+}
+
+/// Serde for `[f64; 33]` (serde derives arrays up to 32 only).
+mod array33 {
+    use super::ATTITUDE_BASIS_LEN;
+    use serde::{Deserialize, Deserializer, Serializer, de::Error};
+
+    pub fn serialize<S: Serializer>(
+        v: &[f64; ATTITUDE_BASIS_LEN],
+        s: S,
+    ) -> Result<S::Ok, S::Error> {
+        s.collect_seq(v.iter())
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(
+        d: D,
+    ) -> Result<[f64; ATTITUDE_BASIS_LEN], D::Error> {
+        let v = Vec::<f64>::deserialize(d)?;
+        v.as_slice().try_into().map_err(|_| {
+            D::Error::custom(format!(
+                "expected {ATTITUDE_BASIS_LEN} weights, found {}",
+                v.len()
+            ))
+        })
     }
 }

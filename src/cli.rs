@@ -1,0 +1,475 @@
+//! Subcommands of the `quadsim` binary. Every failure becomes one line on stderr and an exit code:
+//! 1 invalid input (scenario, flags, files), 3 no graphics adapter, 4 the simulation diverged.
+
+use std::fs::File;
+use std::io::{BufWriter, IsTerminal, Write};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use clap::{Args, Parser, Subcommand};
+use indicatif::{ProgressBar, ProgressStyle};
+
+use quadsim::export::{metrics_json, write_csv};
+use quadsim::scenario::{DEFAULT_SCENARIO, Scenario};
+use quadsim::sim::{Metrics, PAPER_W_C1, SimError, Simulation};
+
+/// Exit code for invalid input.
+pub const EXIT_INPUT: u8 = 1;
+/// Exit code for a diverged simulation.
+pub const EXIT_DIVERGED: u8 = 4;
+
+/// A failure with its exit code.
+#[derive(Debug)]
+pub struct CliError {
+    /// Exit code.
+    pub code: u8,
+    /// One-line reason.
+    pub message: String,
+}
+
+impl CliError {
+    fn input(message: impl Into<String>) -> Self {
+        Self {
+            code: EXIT_INPUT,
+            message: message.into(),
+        }
+    }
+}
+
+impl From<SimError> for CliError {
+    fn from(e: SimError) -> Self {
+        let code = match e {
+            SimError::Diverged { .. } => EXIT_DIVERGED,
+            SimError::Scenario(_) => EXIT_INPUT,
+        };
+        Self {
+            code,
+            message: e.to_string(),
+        }
+    }
+}
+
+impl From<quadsim::scenario::ScenarioError> for CliError {
+    fn from(e: quadsim::scenario::ScenarioError) -> Self {
+        Self::input(e.to_string())
+    }
+}
+
+/// quadsim: simulate, learn and compare the robust ADP quadrotor controller (Aerospace 2024).
+#[derive(Parser, Debug)]
+#[command(name = "quadsim", version, about, long_about = None)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// The subcommands.
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// Run a scenario (default: the paper's tracking run) and print a summary.
+    Run(RunArgs),
+    /// Run a learning scenario (default: the paper's learning phase) and write the learned weights.
+    Learn(LearnArgs),
+    /// Run a scenario with and without the disturbance observers and compare the metrics.
+    Compare(CompareArgs),
+    /// Time the paper's tracking run and learning phase (release build, one thread).
+    Bench(BenchArgs),
+    /// List the built-in scenarios, or print one as TOML.
+    Scenarios {
+        /// Print this built-in scenario's TOML.
+        name: Option<String>,
+    },
+}
+
+/// Options shared by the simulation commands.
+#[derive(Args, Debug, Clone)]
+pub struct CommonArgs {
+    /// Scenario file (TOML) or built-in scenario name.
+    pub scenario: Option<String>,
+    /// Write the recording as CSV here.
+    #[arg(long)]
+    pub csv: Option<PathBuf>,
+    /// Write the metrics as JSON here.
+    #[arg(long)]
+    pub metrics: Option<PathBuf>,
+    /// Override the horizon run.duration (s).
+    #[arg(long)]
+    pub duration: Option<f64>,
+    /// No progress bar and no summary.
+    #[arg(long, short)]
+    pub quiet: bool,
+}
+
+/// `quadsim run`.
+#[derive(Args, Debug)]
+pub struct RunArgs {
+    #[command(flatten)]
+    pub common: CommonArgs,
+}
+
+/// `quadsim learn`.
+#[derive(Args, Debug)]
+pub struct LearnArgs {
+    #[command(flatten)]
+    pub common: CommonArgs,
+    /// Where to write the learned weights (JSON); default: the scenario's output.weights, else
+    /// `learned-weights.json`.
+    #[arg(long)]
+    pub weights_out: Option<PathBuf>,
+}
+
+/// `quadsim compare`.
+#[derive(Args, Debug)]
+pub struct CompareArgs {
+    #[command(flatten)]
+    pub common: CommonArgs,
+}
+
+/// `quadsim bench`.
+#[derive(Args, Debug)]
+pub struct BenchArgs {
+    /// Repetitions of each case (the best is reported).
+    #[arg(long, default_value_t = 3)]
+    pub repeat: u32,
+}
+
+/// Runs a parsed command line.
+pub fn dispatch(cli: Cli) -> Result<(), CliError> {
+    match cli.command {
+        Command::Run(a) => run(&a.common),
+        Command::Learn(a) => learn(&a),
+        Command::Compare(a) => compare(&a.common),
+        Command::Bench(a) => bench(&a),
+        Command::Scenarios { name } => scenarios(name.as_deref()),
+    }
+}
+
+fn load(common: &CommonArgs, default: &str) -> Result<Scenario, CliError> {
+    let mut s = Scenario::load(common.scenario.as_deref().unwrap_or(default))?;
+    if let Some(d) = common.duration {
+        s.run.duration = d;
+        s.run.steady_window_start = s.run.steady_window_start.min(d);
+        s.run.estimation_window_start = s.run.estimation_window_start.min(d);
+        s.validate()?;
+    }
+    Ok(s)
+}
+
+fn progress_bar(quiet: bool, duration: f64, label: &str) -> ProgressBar {
+    if quiet || !std::io::stderr().is_terminal() {
+        return ProgressBar::hidden();
+    }
+    let pb = ProgressBar::new((duration * 10.0).round() as u64);
+    pb.set_style(
+        ProgressStyle::with_template("{prefix} [{bar:40}] {msg} ({elapsed}, eta {eta})")
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    pb.set_prefix(label.to_string());
+    pb
+}
+
+/// Runs a simulation to its horizon with a progress bar (shown only after a second of wall time).
+fn simulate(scenario: &Scenario, quiet: bool, label: &str) -> Result<Simulation, CliError> {
+    let mut sim = Simulation::new(scenario)?;
+    let start = Instant::now();
+    let pb = progress_bar(quiet, scenario.run.duration, label);
+    let result = sim.run_to_end(|t| {
+        if start.elapsed().as_secs_f64() > 1.0 {
+            pb.set_position((t * 10.0).round() as u64);
+            pb.set_message(format!("t = {t:.0} s"));
+        }
+    });
+    pb.finish_and_clear();
+    result?;
+    Ok(sim)
+}
+
+fn create(path: &Path) -> Result<BufWriter<File>, CliError> {
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir)
+            .map_err(|e| CliError::input(format!("{}: {e}", dir.display())))?;
+    }
+    File::create(path)
+        .map(BufWriter::new)
+        .map_err(|e| CliError::input(format!("{}: {e}", path.display())))
+}
+
+fn write_outputs(sim: &Simulation, common: &CommonArgs) -> Result<(), CliError> {
+    let s = sim.scenario();
+    let csv = common
+        .csv
+        .clone()
+        .or_else(|| s.output.csv.as_deref().map(|p| s.resolve_path(p)));
+    if let Some(path) = csv {
+        let mut w = create(&path)?;
+        write_csv(sim.recording(), &mut w)
+            .and_then(|_| w.flush())
+            .map_err(|e| CliError::input(format!("{}: {e}", path.display())))?;
+    }
+    let json = common
+        .metrics
+        .clone()
+        .or_else(|| s.output.metrics.as_deref().map(|p| s.resolve_path(p)));
+    if let Some(path) = json {
+        let mut w = create(&path)?;
+        w.write_all(metrics_json(&sim.metrics()).as_bytes())
+            .and_then(|_| w.flush())
+            .map_err(|e| CliError::input(format!("{}: {e}", path.display())))?;
+    }
+    Ok(())
+}
+
+fn vec3(v: [f64; 3], scale: f64) -> String {
+    format!(
+        "[{:.2}, {:.2}, {:.2}]",
+        v[0] * scale,
+        v[1] * scale,
+        v[2] * scale
+    )
+}
+
+fn summary(sim: &Simulation) -> String {
+    let m = sim.metrics();
+    let s = sim.scenario();
+    let mut out = String::new();
+    out += &format!(
+        "{} ({}): {:.1} s simulated, dt = {} s\n",
+        s.name, m.controller, m.duration, s.integrator.dt
+    );
+    out += &format!(
+        "  position RMS error        x,y,z: {} mm (steady t >= {} s: {} mm)\n",
+        vec3(m.position_rms, 1e3),
+        m.steady_window_start,
+        vec3(m.position_rms_steady, 1e3)
+    );
+    out += &format!(
+        "  position max |error|      x,y,z: {} mm (steady: {} mm)\n",
+        vec3(m.position_max_abs, 1e3),
+        vec3(m.position_max_abs_steady, 1e3)
+    );
+    out += &format!(
+        "  yaw error RMS / max steady      : {:.3} / {:.3} deg\n",
+        m.yaw_rms.to_degrees(),
+        m.yaw_max_abs_steady.to_degrees()
+    );
+    out += &format!(
+        "  PWM range                       : [{:.3}, {:.3}], saturated {:.2} % of samples\n",
+        m.pwm_range[0],
+        m.pwm_range[1],
+        100.0 * m.saturated_fraction
+    );
+    out += &format!(
+        "  d_p estimation RMS error  x,y,z: {} N (d_p RMS {} N)\n",
+        vec3(m.d_p_estimation_rms, 1.0),
+        vec3(m.d_p_rms, 1.0)
+    );
+    out += &format!(
+        "  d_a estimation RMS error  x,y,z: {} mN·m (d_a RMS {} mN·m)\n",
+        vec3(m.d_a_estimation_rms, 1e3),
+        vec3(m.d_a_rms, 1e3)
+    );
+    out += &format!(
+        "  W_c1: max deviation {:.3} % from the paper's, {:.3} % from Riccati\n",
+        100.0 * m.w_c1_max_rel_error_paper,
+        100.0 * m.w_c1_max_rel_error_riccati
+    );
+    out
+}
+
+fn run(common: &CommonArgs) -> Result<(), CliError> {
+    let scenario = load(common, DEFAULT_SCENARIO)?;
+    let sim = simulate(&scenario, common.quiet, "run")?;
+    write_outputs(&sim, common)?;
+    if !common.quiet {
+        print!("{}", summary(&sim));
+    }
+    Ok(())
+}
+
+fn learn(args: &LearnArgs) -> Result<(), CliError> {
+    let scenario = load(&args.common, "paper-learning")?;
+    let sim = simulate(&scenario, args.common.quiet, "learn")?;
+    write_outputs(&sim, &args.common)?;
+    let path = args
+        .weights_out
+        .clone()
+        .or_else(|| {
+            scenario
+                .output
+                .weights
+                .as_deref()
+                .map(|p| scenario.resolve_path(p))
+        })
+        .filter(|p| !p.starts_with("<embedded>"))
+        .unwrap_or_else(|| PathBuf::from("learned-weights.json"));
+    let weights = sim.weights();
+    let text =
+        serde_json::to_string_pretty(&weights).map_err(|e| CliError::input(e.to_string()))?;
+    let mut w = create(&path)?;
+    w.write_all(text.as_bytes())
+        .and_then(|_| w.flush())
+        .map_err(|e| CliError::input(format!("{}: {e}", path.display())))?;
+    if !args.common.quiet {
+        let m = sim.metrics();
+        print!("{}", summary(&sim));
+        println!("  W_c1 learned : {}", fmt_list(&m.final_w_c1));
+        println!("  W_c1 paper   : {}", fmt_list(&PAPER_W_C1));
+        println!("  W_c1 Riccati : {}", fmt_list(&m.riccati_w_c1));
+        match m.w_c1_within_1pct_since {
+            Some(t) => println!("  W_c1 within 1 % of the paper's from t = {t:.1} s on"),
+            None => println!("  W_c1 did not stay within 1 % of the paper's"),
+        }
+        println!("  W_c2 first 12: {}", fmt_list(&m.final_w_c2[..12]));
+        println!(
+            "  W_c2 moved at most {:.2e} from its initial weights ({:.2} % on the first 12)",
+            m.w_c2_max_abs_change,
+            100.0 * m.w_c2_max_rel_change_first12
+        );
+        println!("weights written to {}", path.display());
+    }
+    Ok(())
+}
+
+fn fmt_list(v: &[f64]) -> String {
+    let items: Vec<String> = v.iter().map(|x| format!("{x:.4}")).collect();
+    format!("[{}]", items.join(", "))
+}
+
+fn compare(common: &CommonArgs) -> Result<(), CliError> {
+    let base = load(common, DEFAULT_SCENARIO)?;
+    let mut with = base.clone();
+    with.controller.observers.enabled = true;
+    let mut without = base.clone();
+    without.controller.observers.enabled = false;
+    let a = simulate(&with, common.quiet, "with observers")?;
+    // Without observers the run may leave its limits: report that as its result.
+    let b = simulate(&without, common.quiet, "without observers");
+    let ma = a.metrics();
+    let (mb, note) = match &b {
+        Ok(sim) => (Some(sim.metrics()), None),
+        Err(e) => (None, Some(e.message.clone())),
+    };
+    write_outputs(&a, common)?;
+    if let Some(path) = &common.metrics {
+        let json = serde_json::json!({ "with_observers": ma, "without_observers": mb, "without_observers_failure": note });
+        let mut w = create(path)?;
+        w.write_all(json.to_string().as_bytes())
+            .map_err(|e| CliError::input(e.to_string()))?;
+    }
+    if common.quiet {
+        return Ok(());
+    }
+    println!(
+        "{}: {:.0} s, with vs without the disturbance observers",
+        base.name, ma.duration
+    );
+    println!(
+        "{:<38} {:>16} {:>18}",
+        "metric", "with observers", "without observers"
+    );
+    let row = |name: &str, f: &dyn Fn(&Metrics) -> f64, unit: &str| {
+        let b = mb
+            .as_ref()
+            .map(|m| format!("{:.3}", f(m)))
+            .unwrap_or_else(|| "diverged".into());
+        println!(
+            "{:<38} {:>16.3} {:>18}",
+            format!("{name} ({unit})"),
+            f(&ma),
+            b
+        );
+    };
+    for (k, axis) in ["x", "y", "z"].iter().enumerate() {
+        row(
+            &format!("steady RMS error {axis}"),
+            &|m| 1e3 * m.position_rms_steady[k],
+            "mm",
+        );
+    }
+    for (k, axis) in ["x", "y", "z"].iter().enumerate() {
+        row(
+            &format!("steady max |error| {axis}"),
+            &|m| 1e3 * m.position_max_abs_steady[k],
+            "mm",
+        );
+    }
+    row(
+        "steady yaw RMS error",
+        &|m| m.yaw_rms_steady.to_degrees(),
+        "deg",
+    );
+    row(
+        "max roll/pitch error",
+        &|m| m.tilt_error_max_abs.to_degrees(),
+        "deg",
+    );
+    row("control effort", &|m| m.control_effort, "sum u²");
+    row(
+        "saturated PWM samples",
+        &|m| 100.0 * m.saturated_fraction,
+        "%",
+    );
+    if let Some(n) = note {
+        println!("without observers: {n}");
+    }
+    Ok(())
+}
+
+fn bench(args: &BenchArgs) -> Result<(), CliError> {
+    if cfg!(debug_assertions) {
+        eprintln!(
+            "quadsim bench: this is a debug build; run `cargo run --release -- bench` for meaningful figures"
+        );
+    }
+    let cases = ["paper-tracking", "paper-learning"];
+    println!(
+        "{:<18} {:>10} {:>12} {:>14} {:>10}",
+        "case", "sim (s)", "wall (ms)", "sim s / wall s", "steps/s"
+    );
+    for name in cases {
+        let mut scenario = Scenario::builtin(name)?;
+        if name == "paper-tracking" {
+            scenario.run.record_rate = 100.0;
+        }
+        let mut best = f64::INFINITY;
+        for _ in 0..args.repeat.max(1) {
+            let start = Instant::now();
+            let mut sim = Simulation::new(&scenario)?;
+            sim.run_to_end(|_| {})?;
+            best = best.min(start.elapsed().as_secs_f64());
+            std::hint::black_box(sim.metrics());
+        }
+        let d = scenario.run.duration;
+        println!(
+            "{:<18} {:>10.0} {:>12.1} {:>14.0} {:>10.2e}",
+            name,
+            d,
+            best * 1e3,
+            d / best,
+            d / scenario.integrator.dt / best
+        );
+    }
+    Ok(())
+}
+
+fn scenarios(name: Option<&str>) -> Result<(), CliError> {
+    match name {
+        None => {
+            for n in Scenario::builtin_names() {
+                let s = Scenario::builtin(n)?;
+                println!("{n:<22} {}", s.description);
+            }
+        }
+        Some(n) => {
+            let key = format!("scenarios/{n}.toml");
+            let text = quadsim::scenario::EMBEDDED_ASSETS
+                .iter()
+                .find(|(p, _)| *p == key)
+                .map(|(_, t)| *t)
+                .ok_or_else(|| CliError::input(format!("no built-in scenario {n}")))?;
+            print!("{text}");
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,622 @@
+//! The paper's robust approximate-optimal trajectory-tracking controller (Sections 3–4):
+//! `F = F_d + F_e + F^R` (eq. 77) and `tau = tau_d + tau_e + tau^R` (eq. 91), with disturbance
+//! observers (eqs. 70, 83), ADP critics that learn online (eqs. 75–76, 89–90), the attitude resolution
+//! (eqs. 79–82) and the desired body rates (eq. 85).
+
+use std::cell::Cell;
+
+use nalgebra::Vector3;
+use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+use super::attitude::{
+    RollExtraction, desired_body_rates, resolve_attitude, steady_state_force, steady_state_torque,
+};
+use super::basis::{ATTITUDE_BASIS, POSITION_BASIS, weights_of_quadratic_form};
+use super::command_filter::CommandFilter;
+use super::critic::CriticSettings;
+use super::observer::DisturbanceObserver;
+use super::probing::{ProbingConfig, ProbingSignal};
+use super::riccati::error_riccati;
+use super::{ControlInput, ControlOutput, Controller, ControllerState};
+use crate::model::{
+    Vehicle, Wrench, drag_acceleration, euler_rates_from_body_rates, gyroscopic_acceleration,
+    resultant_force_world,
+};
+use crate::telemetry::{ATTITUDE_BASIS_LEN, POSITION_BASIS_LEN};
+
+/// Layout of the ADP controller's state vector.
+pub mod layout {
+    /// Observer auxiliary z_1 (position).
+    pub const Z1: usize = 0;
+    /// Observer auxiliary z_2 (attitude).
+    pub const Z2: usize = 3;
+    /// Command filter of roll: value, rate.
+    pub const ROLL_FILTER: usize = 6;
+    /// Command filter of pitch: value, rate.
+    pub const PITCH_FILTER: usize = 8;
+    /// W_c1.
+    pub const W_C1: usize = 10;
+    /// W_c2.
+    pub const W_C2: usize = W_C1 + super::POSITION_BASIS_LEN;
+    /// One past the last used entry.
+    pub const END: usize = W_C2 + super::ATTITUDE_BASIS_LEN;
+}
+
+/// How a critic's weights start.
+#[derive(Clone, Debug, PartialEq)]
+pub enum WeightInit {
+    /// The Riccati solution of the linearised error system for the critic's Q and R
+    /// (quadratic terms; higher-order terms 0).
+    Riccati,
+    /// Every weight equal to this value.
+    Uniform(f64),
+    /// Explicit weights, one per basis term.
+    Values(Vec<f64>),
+}
+
+impl Serialize for WeightInit {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match self {
+            WeightInit::Riccati => s.serialize_str("riccati"),
+            WeightInit::Uniform(v) => s.serialize_f64(*v),
+            WeightInit::Values(v) => v.serialize(s),
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for WeightInit {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        #[derive(Deserialize)]
+        #[serde(untagged)]
+        enum Raw {
+            Str(String),
+            Num(f64),
+            Int(i64),
+            List(Vec<f64>),
+        }
+        match Raw::deserialize(d).map_err(|_| {
+            serde::de::Error::custom(
+                "expected \"riccati\", a number (every weight) or a list of weights",
+            )
+        })? {
+            Raw::Str(s) if s == "riccati" => Ok(WeightInit::Riccati),
+            Raw::Str(s) => Err(serde::de::Error::custom(format!(
+                "unknown weight initialisation \"{s}\": expected \"riccati\", a number or a list"
+            ))),
+            Raw::Num(v) => Ok(WeightInit::Uniform(v)),
+            Raw::Int(v) => Ok(WeightInit::Uniform(v as f64)),
+            Raw::List(v) => Ok(WeightInit::Values(v)),
+        }
+    }
+}
+
+/// Settings of one critic (eqs. 74–76 or 88–90).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CriticConfig {
+    /// Diagonal of Q_i.
+    pub q: [f64; 6],
+    /// Diagonal of R_i.
+    pub r: [f64; 3],
+    /// Learning rate alpha_i1 (gradient term).
+    pub alpha_1: f64,
+    /// Learning rate alpha_i2 (stabilising term).
+    pub alpha_2: f64,
+    /// Initial weights.
+    pub initial_weights: WeightInit,
+    /// Whether this critic learns (false freezes its weights).
+    #[serde(default = "yes")]
+    pub learn: bool,
+    /// Projection of the update law: no weight may fall below this value (keeps the feedback
+    /// admissible during the early transient; not in the paper). Absent: no projection.
+    #[serde(default)]
+    pub weight_floor: Option<f64>,
+}
+
+fn yes() -> bool {
+    true
+}
+
+/// The disturbance observers' settings (Section 5).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ObserverConfig {
+    /// Whether the observers and the robust inputs F^R, tau^R are on (off = the paper's comparison).
+    pub enabled: bool,
+    /// Gain l of `l_1 = [0 | l I_3]` (60 in the paper).
+    pub position_gain: f64,
+    /// Gain l of `l_2 = [0 | l I_3]` (5 in the paper).
+    pub attitude_gain: f64,
+}
+
+impl Default for ObserverConfig {
+    fn default() -> Self {
+        Self {
+            enabled: true,
+            position_gain: 60.0,
+            attitude_gain: 5.0,
+        }
+    }
+}
+
+/// Settings of the roll/pitch command filter.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CommandFilterConfig {
+    /// Natural frequency, rad/s.
+    pub natural_frequency: f64,
+    /// Damping ratio.
+    pub damping: f64,
+    /// Largest roll/pitch command, rad (below pi/2).
+    pub max_tilt: f64,
+}
+
+impl Default for CommandFilterConfig {
+    fn default() -> Self {
+        Self {
+            natural_frequency: 20.0,
+            damping: 1.0,
+            max_tilt: 1.0,
+        }
+    }
+}
+
+/// All settings of the ADP controller.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct AdpConfig {
+    /// Disturbance observers.
+    pub observers: ObserverConfig,
+    /// Position critic (eqs. 74–76).
+    pub position_critic: CriticConfig,
+    /// Attitude critic (eqs. 88–90).
+    pub attitude_critic: CriticConfig,
+    /// alpha_3 of the stabilising switch (eq. 46), shared by both critics.
+    pub alpha_3: f64,
+    /// Master switch of the weight-update laws.
+    pub learning: bool,
+    /// A weights file (written by `quadsim learn`) whose weights replace both critics' initial
+    /// weights. Relative paths are relative to the scenario file.
+    pub weights_file: Option<String>,
+    /// The roll/pitch command filter.
+    pub command_filter: CommandFilterConfig,
+    /// Which pitch eq. 82's roll formula uses.
+    pub roll_extraction: RollExtraction,
+    /// Probing signal (applied only while learning).
+    pub probing: ProbingConfig,
+}
+
+impl Default for AdpConfig {
+    fn default() -> Self {
+        Self {
+            observers: ObserverConfig::default(),
+            position_critic: CriticConfig {
+                q: [7.0, 7.0, 10.0, 9.0, 9.0, 6.0],
+                r: [1.0; 3],
+                alpha_1: 20.0,
+                alpha_2: 0.01,
+                initial_weights: WeightInit::Uniform(3.0),
+                learn: true,
+                weight_floor: Some(0.1),
+            },
+            attitude_critic: CriticConfig {
+                q: [1.0, 1.0, 1.0, 0.5, 0.5, 0.5],
+                r: [1.0; 3],
+                alpha_1: 0.05,
+                alpha_2: 0.001,
+                initial_weights: WeightInit::Riccati,
+                learn: true,
+                weight_floor: None,
+            },
+            alpha_3: 0.01,
+            learning: true,
+            weights_file: None,
+            command_filter: CommandFilterConfig::default(),
+            roll_extraction: RollExtraction::DesiredPitch,
+            probing: ProbingConfig::default(),
+        }
+    }
+}
+
+/// Learned weights of both critics, as `quadsim learn` writes them.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CriticWeights {
+    /// W_c1 (9 entries).
+    pub w_c1: Vec<f64>,
+    /// W_c2 (33 entries).
+    pub w_c2: Vec<f64>,
+    /// Simulated time the weights were learned over, s.
+    #[serde(default)]
+    pub learned_for: f64,
+    /// Name of the scenario that learned them.
+    #[serde(default)]
+    pub scenario: String,
+}
+
+/// The Riccati-optimal W_c1 for the position critic's Q_1, R_1 on this vehicle (the exact optimum:
+/// the position error system is linear).
+pub fn position_riccati_weights(
+    vehicle: &Vehicle,
+    critic: &CriticConfig,
+) -> Option<[f64; POSITION_BASIS_LEN]> {
+    let a = [
+        vehicle.drag[0] / vehicle.mass,
+        vehicle.drag[1] / vehicle.mass,
+        vehicle.drag[2] / vehicle.mass,
+    ];
+    let b = [1.0 / vehicle.mass; 3];
+    let p = error_riccati(a, b, &critic.q, &critic.r)?;
+    Some(weights_of_quadratic_form(&POSITION_BASIS, &p))
+}
+
+/// The Riccati W_c2 of the small-angle linearised attitude error for Q_2, R_2.
+pub fn attitude_riccati_weights(
+    vehicle: &Vehicle,
+    critic: &CriticConfig,
+) -> Option<[f64; ATTITUDE_BASIS_LEN]> {
+    let b = [
+        1.0 / vehicle.inertia[0],
+        1.0 / vehicle.inertia[1],
+        1.0 / vehicle.inertia[2],
+    ];
+    let p = error_riccati([0.0; 3], b, &critic.q, &critic.r)?;
+    Some(weights_of_quadratic_form(&ATTITUDE_BASIS, &p))
+}
+
+/// Errors building the controller from its settings.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum AdpError {
+    /// A weight vector of the wrong length.
+    #[error("{field}: expected {expected} weights, found {found}")]
+    WeightCount {
+        /// Which field.
+        field: String,
+        /// Required length.
+        expected: usize,
+        /// Given length.
+        found: usize,
+    },
+    /// The Riccati initialisation has no solution for these Q, R.
+    #[error("{field}: no Riccati solution for these Q and R (every entry must be > 0)")]
+    NoRiccati {
+        /// Which field.
+        field: String,
+    },
+}
+
+fn initial_weights<const N: usize>(
+    init: &WeightInit,
+    riccati: Option<[f64; N]>,
+    field: &str,
+) -> Result<[f64; N], AdpError> {
+    match init {
+        WeightInit::Riccati => riccati.ok_or_else(|| AdpError::NoRiccati {
+            field: field.to_string(),
+        }),
+        WeightInit::Uniform(v) => Ok([*v; N]),
+        WeightInit::Values(v) => {
+            if v.len() != N {
+                return Err(AdpError::WeightCount {
+                    field: field.to_string(),
+                    expected: N,
+                    found: v.len(),
+                });
+            }
+            let mut w = [0.0; N];
+            w.copy_from_slice(v);
+            Ok(w)
+        }
+    }
+}
+
+/// Memo of the time-only inputs (probing) for the two most recent instants: RK4 evaluates each
+/// instant twice.
+#[derive(Clone, Copy, Debug, Default)]
+struct ProbeMemo {
+    slots: [(u64, [f64; 6]); 2],
+    next: usize,
+}
+
+/// The robust approximate-optimal controller.
+#[derive(Clone, Debug)]
+pub struct AdpController {
+    vehicle: Vehicle,
+    position_critic: CriticSettings<POSITION_BASIS_LEN>,
+    attitude_critic: CriticSettings<ATTITUDE_BASIS_LEN>,
+    position_observer: DisturbanceObserver,
+    attitude_observer: DisturbanceObserver,
+    observers: bool,
+    learn_position: bool,
+    learn_attitude: bool,
+    filter: CommandFilter,
+    max_tilt: f64,
+    roll_extraction: RollExtraction,
+    probing: Option<ProbingSignal>,
+    w_c1_0: [f64; POSITION_BASIS_LEN],
+    w_c2_0: [f64; ATTITUDE_BASIS_LEN],
+    memo: Cell<ProbeMemo>,
+}
+
+impl AdpController {
+    /// Builds the controller. `loaded` are weights from a weights file, which replace the configured
+    /// initial weights.
+    pub fn new(
+        vehicle: &Vehicle,
+        cfg: &AdpConfig,
+        loaded: Option<&CriticWeights>,
+        seed: u64,
+    ) -> Result<Self, AdpError> {
+        let (w_c1_0, w_c2_0) = match loaded {
+            Some(w) => (
+                initial_weights(
+                    &WeightInit::Values(w.w_c1.clone()),
+                    None,
+                    "weights_file.w_c1",
+                )?,
+                initial_weights(
+                    &WeightInit::Values(w.w_c2.clone()),
+                    None,
+                    "weights_file.w_c2",
+                )?,
+            ),
+            None => (
+                initial_weights(
+                    &cfg.position_critic.initial_weights,
+                    position_riccati_weights(vehicle, &cfg.position_critic),
+                    "controller.position_critic.initial_weights",
+                )?,
+                initial_weights(
+                    &cfg.attitude_critic.initial_weights,
+                    attitude_riccati_weights(vehicle, &cfg.attitude_critic),
+                    "controller.attitude_critic.initial_weights",
+                )?,
+            ),
+        };
+        let inv_mass = 1.0 / vehicle.mass;
+        let inv_inertia = [
+            1.0 / vehicle.inertia[0],
+            1.0 / vehicle.inertia[1],
+            1.0 / vehicle.inertia[2],
+        ];
+        let learning = cfg.learning;
+        Ok(Self {
+            vehicle: vehicle.clone(),
+            position_critic: CriticSettings {
+                basis: POSITION_BASIS,
+                q: cfg.position_critic.q,
+                r: cfg.position_critic.r,
+                input_gain: [inv_mass; 3],
+                alpha_1: cfg.position_critic.alpha_1,
+                alpha_2: cfg.position_critic.alpha_2,
+                alpha_3: cfg.alpha_3,
+                weight_floor: cfg.position_critic.weight_floor,
+            },
+            attitude_critic: CriticSettings {
+                basis: ATTITUDE_BASIS,
+                q: cfg.attitude_critic.q,
+                r: cfg.attitude_critic.r,
+                input_gain: inv_inertia,
+                alpha_1: cfg.attitude_critic.alpha_1,
+                alpha_2: cfg.attitude_critic.alpha_2,
+                alpha_3: cfg.alpha_3,
+                weight_floor: cfg.attitude_critic.weight_floor,
+            },
+            position_observer: DisturbanceObserver {
+                gain: Vector3::repeat(cfg.observers.position_gain),
+                input_gain: Vector3::repeat(inv_mass),
+            },
+            attitude_observer: DisturbanceObserver {
+                gain: Vector3::repeat(cfg.observers.attitude_gain),
+                input_gain: Vector3::from(inv_inertia),
+            },
+            observers: cfg.observers.enabled,
+            learn_position: learning && cfg.position_critic.learn,
+            learn_attitude: learning && cfg.attitude_critic.learn,
+            filter: CommandFilter {
+                natural_frequency: cfg.command_filter.natural_frequency,
+                damping: cfg.command_filter.damping,
+            },
+            max_tilt: cfg.command_filter.max_tilt,
+            roll_extraction: cfg.roll_extraction,
+            probing: (learning && cfg.probing.enabled)
+                .then(|| ProbingSignal::new(&cfg.probing, seed)),
+            w_c1_0,
+            w_c2_0,
+            memo: Cell::new(ProbeMemo::default()),
+        })
+    }
+
+    /// The position critic's settings.
+    pub fn position_critic(&self) -> &CriticSettings<POSITION_BASIS_LEN> {
+        &self.position_critic
+    }
+
+    /// The attitude critic's settings.
+    pub fn attitude_critic(&self) -> &CriticSettings<ATTITUDE_BASIS_LEN> {
+        &self.attitude_critic
+    }
+
+    /// Reads the critic weights out of a controller state.
+    pub fn weights(
+        state: &ControllerState,
+    ) -> ([f64; POSITION_BASIS_LEN], [f64; ATTITUDE_BASIS_LEN]) {
+        let mut w1 = [0.0; POSITION_BASIS_LEN];
+        let mut w2 = [0.0; ATTITUDE_BASIS_LEN];
+        w1.copy_from_slice(&state.as_slice()[layout::W_C1..layout::W_C2]);
+        w2.copy_from_slice(&state.as_slice()[layout::W_C2..layout::END]);
+        (w1, w2)
+    }
+
+    fn probe(&self, t: f64) -> [f64; 6] {
+        let Some(signal) = &self.probing else {
+            return [0.0; 6];
+        };
+        let bits = t.to_bits();
+        let mut memo = self.memo.get();
+        for slot in &memo.slots {
+            if slot.0 == bits {
+                return slot.1;
+            }
+        }
+        let v = signal.at(t);
+        let next = memo.next;
+        memo.slots[next] = (bits, v);
+        memo.next = 1 - next;
+        self.memo.set(memo);
+        v
+    }
+}
+
+impl Controller for AdpController {
+    fn name(&self) -> &str {
+        if self.observers {
+            "ADP + observers"
+        } else {
+            "ADP, no observers"
+        }
+    }
+
+    fn initial_state(&self) -> ControllerState {
+        let mut s = ControllerState::zeros();
+        s.as_mut_slice()[layout::W_C1..layout::W_C2].copy_from_slice(&self.w_c1_0);
+        s.as_mut_slice()[layout::W_C2..layout::END].copy_from_slice(&self.w_c2_0);
+        s
+    }
+
+    fn evaluate(&self, input: &ControlInput<'_>, xc: &ControllerState, out: &mut ControlOutput) {
+        let v = &self.vehicle;
+        let x = input.state;
+        let r = input.reference;
+        let xs = xc.as_slice();
+        let z1 = Vector3::new(xs[layout::Z1], xs[layout::Z1 + 1], xs[layout::Z1 + 2]);
+        let z2 = Vector3::new(xs[layout::Z2], xs[layout::Z2 + 1], xs[layout::Z2 + 2]);
+        let w_c1 = &xs[layout::W_C1..layout::W_C2];
+        let w_c2 = &xs[layout::W_C2..layout::END];
+        let probe = self.probe(input.t);
+        let probing = self.probing.as_ref().is_some_and(|p| p.active(input.t));
+        let sd = out.state_dot.as_mut_slice();
+
+        // --- Position subsystem (Section 4.1) ---
+        let ep = x.position - r.position;
+        let ev = x.velocity - r.velocity;
+        let e1 = [ep[0], ep[1], ep[2], ev[0], ev[1], ev[2]];
+        // Nominal error drift f_e1 = f_1(x_1) + g_1 F_d - x_1d' = [e_v; -k e_v / m] (eq. 27).
+        let drag_ev = drag_acceleration(v, &ev);
+        let f_e1 = [ev[0], ev[1], ev[2], drag_ev[0], drag_ev[1], drag_ev[2]];
+        let force_d = steady_state_force(v, &r.velocity, &r.acceleration); // eq. 72
+        let c1 = self.position_critic.evaluate(
+            &e1,
+            &f_e1,
+            w_c1,
+            self.learn_position,
+            &mut sd[layout::W_C1..layout::W_C2],
+        );
+        let force_e = Vector3::from(c1.feedback); // eq. 75
+        let d_p_hat = if self.observers {
+            self.position_observer.estimate(&z1, &x.velocity)
+        } else {
+            Vector3::zeros()
+        };
+        let force_r = -d_p_hat; // eq. 71
+        let force = force_d + force_e + force_r + Vector3::new(probe[0], probe[1], probe[2]); // eq. 77
+
+        // --- Attitude resolution (Section 4.2) ---
+        let resolved =
+            resolve_attitude(v, &force, &x.attitude, self.roll_extraction, self.max_tilt);
+        let roll_acc = self.filter.acceleration(
+            xs[layout::ROLL_FILTER],
+            xs[layout::ROLL_FILTER + 1],
+            resolved.roll,
+        );
+        let pitch_acc = self.filter.acceleration(
+            xs[layout::PITCH_FILTER],
+            xs[layout::PITCH_FILTER + 1],
+            resolved.pitch,
+        );
+        sd[layout::ROLL_FILTER] = xs[layout::ROLL_FILTER + 1];
+        sd[layout::ROLL_FILTER + 1] = roll_acc;
+        sd[layout::PITCH_FILTER] = xs[layout::PITCH_FILTER + 1];
+        sd[layout::PITCH_FILTER + 1] = pitch_acc;
+        let att_d = Vector3::new(xs[layout::ROLL_FILTER], xs[layout::PITCH_FILTER], r.yaw);
+        let att_d_rate = Vector3::new(
+            xs[layout::ROLL_FILTER + 1],
+            xs[layout::PITCH_FILTER + 1],
+            r.yaw_rate,
+        );
+        let att_d_acc = Vector3::new(roll_acc, pitch_acc, r.yaw_accel);
+
+        // --- Attitude subsystem (Section 4.3) ---
+        let (rates_d, rates_d_dot) = desired_body_rates(&att_d, &att_d_rate, &att_d_acc); // eq. 85
+        let torque_d = steady_state_torque(v, &rates_d, &rates_d_dot); // eq. 86
+        let ea = x.attitude - att_d;
+        let ew = x.body_rates - rates_d;
+        let e2 = [ea[0], ea[1], ea[2], ew[0], ew[1], ew[2]];
+        // f_e2 = f_2(x_2) + g_2 tau_d - x_2d'.
+        let angle_rates = euler_rates_from_body_rates(&x.attitude) * x.body_rates;
+        let gyro = gyroscopic_acceleration(v, &x.body_rates);
+        let mut f_e2 = [0.0; 6];
+        for k in 0..3 {
+            f_e2[k] = angle_rates[k] - att_d_rate[k];
+            f_e2[k + 3] = gyro[k] + torque_d[k] / v.inertia[k] - rates_d_dot[k];
+        }
+        let c2 = self.attitude_critic.evaluate(
+            &e2,
+            &f_e2,
+            w_c2,
+            self.learn_attitude,
+            &mut sd[layout::W_C2..layout::END],
+        );
+        let torque_e = Vector3::from(c2.feedback); // eq. 89
+        let d_a_hat = if self.observers {
+            self.attitude_observer.estimate(&z2, &x.body_rates)
+        } else {
+            Vector3::zeros()
+        };
+        let torque_r = -d_a_hat; // eq. 84
+        let torque = torque_d + torque_e + torque_r + Vector3::new(probe[3], probe[4], probe[5]); // eq. 91
+
+        // --- Mixer (eq. 11 inverted) and what the motors make of it ---
+        out.pwm_cmd = v.pwm_from_wrench(&Wrench {
+            thrust: resolved.thrust,
+            torque,
+        });
+        out.actuation = input.actuator.apply(&out.pwm_cmd);
+
+        // --- Observers (eqs. 70, 83), driven by the applied force and torque ---
+        if self.observers {
+            let applied_force = resultant_force_world(v, &x.attitude, out.actuation.wrench.thrust);
+            let z1_dot = self.position_observer.z_dot(
+                &z1,
+                &x.velocity,
+                &drag_acceleration(v, &x.velocity),
+                &applied_force,
+            );
+            let z2_dot = self.attitude_observer.z_dot(
+                &z2,
+                &x.body_rates,
+                &gyro,
+                &out.actuation.wrench.torque,
+            );
+            sd[layout::Z1..layout::Z1 + 3].copy_from_slice(z1_dot.as_slice());
+            sd[layout::Z2..layout::Z2 + 3].copy_from_slice(z2_dot.as_slice());
+        } else {
+            sd[layout::Z1..layout::Z2 + 3]
+                .iter_mut()
+                .for_each(|d| *d = 0.0);
+        }
+
+        let t = &mut out.telemetry;
+        t.d_p_hat = d_p_hat;
+        t.d_a_hat = d_a_hat;
+        t.attitude_ref = att_d;
+        t.body_rates_ref = rates_d;
+        t.e1 = e1;
+        t.e2 = e2;
+        t.w_c1.copy_from_slice(w_c1);
+        t.w_c2.copy_from_slice(w_c2);
+        t.hjb_residual = [c1.hjb_residual, c2.hjb_residual];
+        t.pi_flag = [c1.pi, c2.pi];
+        t.probing = probing;
+    }
+}

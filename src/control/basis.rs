@@ -1,0 +1,182 @@
+//! Critic activation functions phi_c(e) (eqs. 36, 75, 89) as sums of sparse monomials.
+//!
+//! Every basis term depends on at most two error components, so the gradient nabla phi_c is a
+//! matrix with at most two non-zeros per row. The critics never form the dense N×6 matrix.
+
+/// One basis term `e_i^a * e_j^b` (with `b = 0` it depends on `e_i` alone).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Monomial {
+    /// Index of the first error component.
+    pub i: u8,
+    /// Its power (1..=4).
+    pub a: u8,
+    /// Index of the second error component (ignored when `b = 0`).
+    pub j: u8,
+    /// Its power (0..=3).
+    pub b: u8,
+}
+
+impl Monomial {
+    /// `e_i^2`.
+    pub const fn square(i: u8) -> Self {
+        Self {
+            i,
+            a: 2,
+            j: i,
+            b: 0,
+        }
+    }
+    /// `e_i * e_j`.
+    pub const fn cross(i: u8, j: u8) -> Self {
+        Self { i, a: 1, j, b: 1 }
+    }
+    /// `e_i^a e_j^b`.
+    pub const fn new(i: u8, a: u8, j: u8, b: u8) -> Self {
+        Self { i, a, j, b }
+    }
+
+    /// The value of the term at `e`.
+    #[inline]
+    pub fn value(&self, e: &[f64; 6]) -> f64 {
+        let xi = pow(e[self.i as usize], self.a);
+        if self.b == 0 {
+            xi
+        } else {
+            xi * pow(e[self.j as usize], self.b)
+        }
+    }
+
+    /// The non-zero entries of the term's gradient: `(i, d/de_i)` and `(j, d/de_j)` (the second
+    /// is `(j, 0)` for a single-variable term).
+    #[inline]
+    pub fn gradient(&self, e: &[f64; 6]) -> ((usize, f64), (usize, f64)) {
+        let (i, j) = (self.i as usize, self.j as usize);
+        let (xi, xj) = (e[i], e[j]);
+        if self.b == 0 {
+            ((i, self.a as f64 * pow(xi, self.a - 1)), (j, 0.0))
+        } else {
+            let pa = pow(xi, self.a);
+            let pb = pow(xj, self.b);
+            (
+                (i, self.a as f64 * pow(xi, self.a - 1) * pb),
+                (j, self.b as f64 * pa * pow(xj, self.b - 1)),
+            )
+        }
+    }
+
+    /// Human-readable name using the given component names.
+    pub fn label(&self, names: &[&str; 6]) -> String {
+        let p = |n: &str, k: u8| {
+            if k == 1 {
+                n.to_string()
+            } else {
+                format!("{n}^{k}")
+            }
+        };
+        if self.b == 0 {
+            p(names[self.i as usize], self.a)
+        } else {
+            format!(
+                "{}·{}",
+                p(names[self.i as usize], self.a),
+                p(names[self.j as usize], self.b)
+            )
+        }
+    }
+}
+
+#[inline]
+fn pow(x: f64, k: u8) -> f64 {
+    match k {
+        0 => 1.0,
+        1 => x,
+        2 => x * x,
+        3 => x * x * x,
+        _ => {
+            let x2 = x * x;
+            x2 * x2
+        }
+    }
+}
+
+/// Names of the position error components e_1 (eq. 73).
+pub const POSITION_ERROR_NAMES: [&str; 6] = ["ex", "ey", "ez", "evx", "evy", "evz"];
+/// Names of the attitude error components e_2 (eq. 87).
+pub const ATTITUDE_ERROR_NAMES: [&str; 6] = ["ephi", "etheta", "epsi", "ep", "eq", "er"];
+
+/// The position critic basis (REFERENCE.md, recovered from the printed W_c1):
+/// `[ex², ex·evx, ey², ey·evy, ez², ez·evz, evx², evy², evz²]`.
+pub const POSITION_BASIS: [Monomial; 9] = [
+    Monomial::square(0),
+    Monomial::cross(0, 3),
+    Monomial::square(1),
+    Monomial::cross(1, 4),
+    Monomial::square(2),
+    Monomial::cross(2, 5),
+    Monomial::square(3),
+    Monomial::square(4),
+    Monomial::square(5),
+];
+
+/// The attitude critic basis, 33 terms. The first 12 are those the printed W_c2 fits
+/// (REFERENCE.md): `[ephi², ephi·ep, etheta², etheta·eq, epsi², epsi·er, ep², ep·eq, ep·er, eq², eq·er, er²]`.
+/// The paper does not print the other 21; ours are the remaining 9 quadratic cross terms (so the
+/// first 21 terms span every quadratic form of e_2) and 12 quartic terms that let the value
+/// function bend at large errors: the fourth power of each component, the squared products of
+/// each angle with its own rate, and each angle cubed times its own rate.
+pub const ATTITUDE_BASIS: [Monomial; 33] = [
+    // The 12 terms of the printed weights.
+    Monomial::square(0),
+    Monomial::cross(0, 3),
+    Monomial::square(1),
+    Monomial::cross(1, 4),
+    Monomial::square(2),
+    Monomial::cross(2, 5),
+    Monomial::square(3),
+    Monomial::cross(3, 4),
+    Monomial::cross(3, 5),
+    Monomial::square(4),
+    Monomial::cross(4, 5),
+    Monomial::square(5),
+    // The remaining quadratic cross terms.
+    Monomial::cross(0, 1),
+    Monomial::cross(0, 2),
+    Monomial::cross(1, 2),
+    Monomial::cross(0, 4),
+    Monomial::cross(0, 5),
+    Monomial::cross(1, 3),
+    Monomial::cross(1, 5),
+    Monomial::cross(2, 3),
+    Monomial::cross(2, 4),
+    // Quartic terms.
+    Monomial::new(0, 4, 0, 0),
+    Monomial::new(1, 4, 1, 0),
+    Monomial::new(2, 4, 2, 0),
+    Monomial::new(3, 4, 3, 0),
+    Monomial::new(4, 4, 4, 0),
+    Monomial::new(5, 4, 5, 0),
+    Monomial::new(0, 2, 3, 2),
+    Monomial::new(1, 2, 4, 2),
+    Monomial::new(2, 2, 5, 2),
+    Monomial::new(0, 3, 3, 1),
+    Monomial::new(1, 3, 4, 1),
+    Monomial::new(2, 3, 5, 1),
+];
+
+/// The weight vector of a quadratic value function `V = e^T P e` in a basis, for the terms that are
+/// quadratic (squares get `P_ii`, cross terms `2 P_ij`); other terms get 0.
+pub fn weights_of_quadratic_form<const N: usize>(
+    basis: &[Monomial; N],
+    p: &[[f64; 6]; 6],
+) -> [f64; N] {
+    let mut w = [0.0; N];
+    for (k, m) in basis.iter().enumerate() {
+        let (i, j) = (m.i as usize, m.j as usize);
+        w[k] = match (m.a, m.b) {
+            (2, 0) => p[i][i],
+            (1, 1) => p[i][j] + p[j][i],
+            _ => 0.0,
+        };
+    }
+    w
+}

@@ -1,0 +1,154 @@
+//! The critic network of a subsystem: approximate optimal feedback input (eqs. 42, 75, 89) and the
+//! weight-update law with the stabilising switch (eqs. 45–46, 76, 90).
+//!
+//! Both subsystems have the input matrix `g = [0_3; G]` with `G` diagonal (`G = I/m` for position,
+//! `G = I^-1` for attitude), so `g^T v = G v[3..6]` and `Xi = g R^-1 g^T` only touches the rate rows.
+
+use super::basis::Monomial;
+
+/// Settings of one critic.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CriticSettings<const N: usize> {
+    /// The activation functions phi_c.
+    pub basis: [Monomial; N],
+    /// Diagonal of Q (state cost).
+    pub q: [f64; 6],
+    /// Diagonal of R (input cost).
+    pub r: [f64; 3],
+    /// Diagonal of G (the rate rows of the input matrix g).
+    pub input_gain: [f64; 3],
+    /// Learning rate alpha_i1 of the gradient term.
+    pub alpha_1: f64,
+    /// Learning rate alpha_i2 of the stabilising term.
+    pub alpha_2: f64,
+    /// alpha_3 of the stabilising switch (eq. 46).
+    pub alpha_3: f64,
+    /// Projection floor: a weight at or below it may not decrease further (None: no projection).
+    pub weight_floor: Option<f64>,
+}
+
+/// What a critic computes at one instant.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct CriticEvaluation {
+    /// The approximate optimal feedback input U_E (eq. 42).
+    pub feedback: [f64; 3],
+    /// The HJB residual e_c (eq. 43).
+    pub hjb_residual: f64,
+    /// The stabilising switch Pi (eq. 46).
+    pub pi: bool,
+}
+
+impl<const N: usize> CriticSettings<N> {
+    /// `nabla V = nabla phi_c^T W`: the gradient of the approximate value function (eq. 41).
+    #[inline]
+    pub fn value_gradient(&self, e: &[f64; 6], w: &[f64]) -> [f64; 6] {
+        let mut grad = [0.0; 6];
+        for (m, wk) in self.basis.iter().zip(w) {
+            let ((i, gi), (j, gj)) = m.gradient(e);
+            grad[i] += wk * gi;
+            grad[j] += wk * gj;
+        }
+        grad
+    }
+
+    /// The approximate value function V_hat = W^T phi_c(e) (eq. 41).
+    pub fn value(&self, e: &[f64; 6], w: &[f64]) -> f64 {
+        self.basis
+            .iter()
+            .zip(w)
+            .map(|(m, wk)| wk * m.value(e))
+            .sum()
+    }
+
+    /// Eq. 42 (75, 89): `U_E = -1/2 R^-1 g^T nabla phi_c^T W`.
+    #[inline]
+    pub fn feedback_input(&self, e: &[f64; 6], w: &[f64]) -> [f64; 3] {
+        let grad = self.value_gradient(e, w);
+        let mut u = [0.0; 3];
+        for k in 0..3 {
+            u[k] = -0.5 * self.input_gain[k] * grad[k + 3] / self.r[k];
+        }
+        u
+    }
+
+    /// Evaluates the critic at error `e` with drift `f_e` of the nominal error system (eq. 27), and
+    /// writes the weight derivative of eq. 45 (76, 90) into `w_dot` when `learn` is set:
+    ///
+    /// `W_dot = -alpha_1 sigma / (sigma^T sigma + 1)^2 e_c + alpha_2 / 2 Pi nabla phi_c Xi nabla J`,
+    /// with `sigma = nabla phi_c (f_e + g U_E)`, `e_c = e^T Q e + W^T sigma + U_E^T R U_E` (which equals
+    /// eq. 43), `J = 1/2 e^T e` so `nabla J = e`, and Pi = 0 iff
+    /// `nabla J^T (f_e + g U_E) + alpha_3 nabla J^T g g^T nabla J < 0`.
+    #[inline]
+    pub fn evaluate(
+        &self,
+        e: &[f64; 6],
+        f_e: &[f64; 6],
+        w: &[f64],
+        learn: bool,
+        w_dot: &mut [f64],
+    ) -> CriticEvaluation {
+        let u = self.feedback_input(e, w);
+        // Nominal closed-loop error rate f_e + g U_E.
+        let mut e_dot = *f_e;
+        for k in 0..3 {
+            e_dot[k + 3] += self.input_gain[k] * u[k];
+        }
+        // Xi nabla J = g R^-1 g^T e (rate rows only).
+        let mut xi_grad_j = [0.0; 6];
+        let mut gt_grad_j_sq = 0.0;
+        for k in 0..3 {
+            let gk = self.input_gain[k];
+            xi_grad_j[k + 3] = gk * gk * e[k + 3] / self.r[k];
+            gt_grad_j_sq += (gk * e[k + 3]).powi(2);
+        }
+        let mut state_cost = 0.0;
+        let mut input_cost = 0.0;
+        let mut lyapunov_rate = 0.0;
+        for k in 0..6 {
+            state_cost += self.q[k] * e[k] * e[k];
+            lyapunov_rate += e[k] * e_dot[k];
+        }
+        for k in 0..3 {
+            input_cost += self.r[k] * u[k] * u[k];
+        }
+        let pi = lyapunov_rate + self.alpha_3 * gt_grad_j_sq >= 0.0;
+
+        // sigma and W^T sigma in one sparse pass.
+        let mut sigma = [0.0; N];
+        let mut w_sigma = 0.0;
+        let mut sigma_sq = 0.0;
+        for (k, m) in self.basis.iter().enumerate() {
+            let ((i, gi), (j, gj)) = m.gradient(e);
+            let s = gi * e_dot[i] + gj * e_dot[j];
+            sigma[k] = s;
+            w_sigma += w[k] * s;
+            sigma_sq += s * s;
+        }
+        let hjb_residual = state_cost + w_sigma + input_cost;
+
+        if learn {
+            let norm = sigma_sq + 1.0;
+            let gain = self.alpha_1 * hjb_residual / (norm * norm);
+            for (k, m) in self.basis.iter().enumerate() {
+                let mut d = -gain * sigma[k];
+                if pi {
+                    let ((i, gi), (j, gj)) = m.gradient(e);
+                    d += 0.5 * self.alpha_2 * (gi * xi_grad_j[i] + gj * xi_grad_j[j]);
+                }
+                if let Some(floor) = self.weight_floor {
+                    if w[k] <= floor && d < 0.0 {
+                        d = 0.0;
+                    }
+                }
+                w_dot[k] = d;
+            }
+        } else {
+            w_dot.iter_mut().for_each(|d| *d = 0.0);
+        }
+        CriticEvaluation {
+            feedback: u,
+            hjb_residual,
+            pi,
+        }
+    }
+}

@@ -1,0 +1,153 @@
+//! Controllers. The paper's robust approximate-optimal controller lives in [`adp`]; every
+//! controller implements [`Controller`], so baselines plug into the same closed loop.
+
+pub mod adp;
+pub mod attitude;
+pub mod basis;
+pub mod command_filter;
+pub mod critic;
+pub mod observer;
+pub mod probing;
+pub mod riccati;
+
+use nalgebra::{SVector, Vector3, Vector4};
+
+use crate::model::{RigidBodyState, Vehicle, Wrench, saturate_pwm};
+use crate::reference::ReferenceSample;
+use crate::telemetry::{ATTITUDE_BASIS_LEN, POSITION_BASIS_LEN};
+
+/// Size of the controller's continuous state (observer auxiliaries, filters, critic weights).
+pub const CONTROLLER_STATE_DIM: usize = 64;
+/// The controller's continuous state, integrated together with the plant.
+pub type ControllerState = SVector<f64, CONTROLLER_STATE_DIM>;
+
+/// How a PWM command becomes the wrench the vehicle feels.
+#[derive(Clone, Copy, Debug)]
+pub struct Actuator<'a> {
+    /// The vehicle (mixer of eq. 11).
+    pub vehicle: &'a Vehicle,
+    /// With the motor lag of eq. 9 on: the motors' current effective PWM (a plant state).
+    pub motor_pwm: Option<Vector4<f64>>,
+}
+
+/// The result of sending a PWM command to the motors.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Actuation {
+    /// PWM the motors act on (clamped to [0, 1], lagged if the motor model is on).
+    pub pwm: Vector4<f64>,
+    /// Which commands the saturation clipped.
+    pub saturated: [bool; 4],
+    /// Thrust and torques the rotors produce.
+    pub wrench: Wrench,
+}
+
+impl Actuator<'_> {
+    /// The wrench the plant receives for a PWM command: the command is clamped to [0, 1]
+    /// and, without motor lag, acts at once (eq. 10); with lag the motors' state acts (eq. 9).
+    pub fn apply(&self, pwm_cmd: &Vector4<f64>) -> Actuation {
+        let (clamped, saturated) = saturate_pwm(pwm_cmd);
+        let pwm = self.motor_pwm.unwrap_or(clamped);
+        Actuation {
+            pwm,
+            saturated,
+            wrench: self.vehicle.wrench_from_pwm(&pwm),
+        }
+    }
+}
+
+/// Everything a controller may read at one instant.
+#[derive(Clone, Copy, Debug)]
+pub struct ControlInput<'a> {
+    /// Time, s.
+    pub t: f64,
+    /// Measured rigid-body state.
+    pub state: &'a RigidBodyState,
+    /// Desired trajectory and its derivatives.
+    pub reference: &'a ReferenceSample,
+    /// The motors.
+    pub actuator: Actuator<'a>,
+}
+
+/// What a controller publishes besides its command (read by the recorder, never by the plant).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ControlTelemetry {
+    /// Estimate of d_p.
+    pub d_p_hat: Vector3<f64>,
+    /// Estimate of d_a.
+    pub d_a_hat: Vector3<f64>,
+    /// Desired Euler angles Theta_d.
+    pub attitude_ref: Vector3<f64>,
+    /// Desired body rates omega_d.
+    pub body_rates_ref: Vector3<f64>,
+    /// Position error e_1.
+    pub e1: [f64; 6],
+    /// Attitude error e_2.
+    pub e2: [f64; 6],
+    /// Position critic weights.
+    pub w_c1: [f64; POSITION_BASIS_LEN],
+    /// Attitude critic weights.
+    pub w_c2: [f64; ATTITUDE_BASIS_LEN],
+    /// HJB residuals of both critics.
+    pub hjb_residual: [f64; 2],
+    /// Stabilising switches of both critics.
+    pub pi_flag: [bool; 2],
+    /// Whether the probing signal is on.
+    pub probing: bool,
+}
+
+/// The output of one controller evaluation.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ControlOutput {
+    /// PWM command (before saturation).
+    pub pwm_cmd: Vector4<f64>,
+    /// What the motors do with it.
+    pub actuation: Actuation,
+    /// Derivative of the controller state.
+    pub state_dot: ControllerState,
+    /// Published signals.
+    pub telemetry: ControlTelemetry,
+}
+
+/// A trajectory-tracking controller: the template every controller fulfils.
+pub trait Controller {
+    /// Short name for tables and legends.
+    fn name(&self) -> &str;
+    /// The controller state at t = 0.
+    fn initial_state(&self) -> ControllerState;
+    /// Evaluates the controller at one instant: the PWM command, what the motors make of it, the
+    /// controller state's derivative and the telemetry.
+    fn evaluate(&self, input: &ControlInput<'_>, state: &ControllerState, out: &mut ControlOutput);
+    /// Whether the controller state holds values that must stay bounded (checked by the simulation).
+    fn state_is_bounded(&self, state: &ControllerState, limit: f64) -> bool {
+        state.iter().all(|v| v.is_finite() && v.abs() < limit)
+    }
+}
+
+impl Default for ControlTelemetry {
+    fn default() -> Self {
+        Self {
+            d_p_hat: Vector3::zeros(),
+            d_a_hat: Vector3::zeros(),
+            attitude_ref: Vector3::zeros(),
+            body_rates_ref: Vector3::zeros(),
+            e1: [0.0; 6],
+            e2: [0.0; 6],
+            w_c1: [0.0; POSITION_BASIS_LEN],
+            w_c2: [0.0; ATTITUDE_BASIS_LEN],
+            hjb_residual: [0.0; 2],
+            pi_flag: [false; 2],
+            probing: false,
+        }
+    }
+}
+
+impl Default for ControlOutput {
+    fn default() -> Self {
+        Self {
+            pwm_cmd: Vector4::zeros(),
+            actuation: Actuation::default(),
+            state_dot: ControllerState::zeros(),
+            telemetry: ControlTelemetry::default(),
+        }
+    }
+}

@@ -1,0 +1,264 @@
+//! The quadrotor model of the paper, eqs. 1–13: Euler-angle kinematics, Newton–Euler dynamics with drag
+//! and compound disturbances, and the rotor/PWM mixer.
+//!
+//! Frames: the inertial frame `I` has z up (gravity is `-z`); the body frame `B` has its z axis along
+//! the thrust. Rotor layout (eq. 11, seen from above):
+//!
+//! ```text
+//!                +x_B
+//!             (1) CW
+//!               |
+//!  +y_B (2) CCW-+- (4) CCW
+//!               |
+//!             (3) CW
+//! ```
+//! tau_x = K_t l (u2 - u4), tau_y = K_t l (u1 - u3), tau_z = K_o (u1 - u2 + u3 - u4).
+
+use nalgebra::{Matrix3, Matrix4, Vector3, Vector4};
+use serde::{Deserialize, Serialize};
+
+/// The rigid-body state of the vehicle.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct RigidBodyState {
+    /// Position P in the inertial frame, m.
+    pub position: Vector3<f64>,
+    /// Velocity v in the inertial frame, m/s.
+    pub velocity: Vector3<f64>,
+    /// Euler angles Theta = [phi, theta, psi] (roll, pitch, yaw), rad.
+    pub attitude: Vector3<f64>,
+    /// Body rates omega = [p, q, r] in the body frame, rad/s.
+    pub body_rates: Vector3<f64>,
+}
+
+/// Physical parameters of the vehicle (Table 1 of the paper by default).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Vehicle {
+    /// Mass m, kg.
+    pub mass: f64,
+    /// Gravity acceleration g_I, m/s².
+    pub gravity: f64,
+    /// Distance l from each rotor to the centre, m.
+    pub arm_length: f64,
+    /// Lift coefficient K_t: thrust of one rotor at full PWM, N.
+    pub k_t: f64,
+    /// Reaction-torque coefficient K_o: yaw torque of one rotor at full PWM, N·m.
+    pub k_o: f64,
+    /// Diagonal of the inertia matrix I = diag(Ixx, Iyy, Izz), kg·m².
+    pub inertia: [f64; 3],
+    /// Diagonal of the translational drag matrix k = diag(kx, ky, kz), N·s/m.
+    pub drag: [f64; 3],
+    /// Motor bandwidth B_w of eq. 9, rad/s. `None` uses the instantaneous motor model of eq. 10.
+    pub motor_bandwidth: Option<f64>,
+}
+
+impl Default for Vehicle {
+    fn default() -> Self {
+        Self {
+            mass: 1.79,
+            gravity: 9.81,
+            arm_length: 0.20,
+            k_t: 12.0,
+            k_o: 0.40,
+            inertia: [0.03, 0.03, 0.04],
+            drag: [0.012, 0.012, 0.012],
+            motor_bandwidth: None,
+        }
+    }
+}
+
+/// Total thrust and body torque produced by the rotors.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct Wrench {
+    /// Total lift T along the body z axis, N.
+    pub thrust: f64,
+    /// Body torque tau = [tau_x, tau_y, tau_z], N·m.
+    pub torque: Vector3<f64>,
+}
+
+impl Vehicle {
+    /// Inertia matrix I.
+    pub fn inertia_matrix(&self) -> Matrix3<f64> {
+        Matrix3::from_diagonal(&Vector3::from(self.inertia))
+    }
+
+    /// The mixer matrix of eq. 11: `[T, tau_x, tau_y, tau_z] = mixer * [u1, u2, u3, u4]`.
+    pub fn mixer_matrix(&self) -> Matrix4<f64> {
+        let (kt, ko, l) = (self.k_t, self.k_o, self.arm_length);
+        Matrix4::new(
+            kt,
+            kt,
+            kt,
+            kt,
+            0.0,
+            kt * l,
+            0.0,
+            -kt * l,
+            kt * l,
+            0.0,
+            -kt * l,
+            0.0,
+            ko,
+            -ko,
+            ko,
+            -ko,
+        )
+    }
+
+    /// Eq. 11: thrust and torques of the four PWM signals (no clamping).
+    pub fn wrench_from_pwm(&self, pwm: &Vector4<f64>) -> Wrench {
+        let (kt, ko, l) = (self.k_t, self.k_o, self.arm_length);
+        Wrench {
+            thrust: kt * (pwm[0] + pwm[1] + pwm[2] + pwm[3]),
+            torque: Vector3::new(
+                kt * l * (pwm[1] - pwm[3]),
+                kt * l * (pwm[0] - pwm[2]),
+                ko * (pwm[0] - pwm[1] + pwm[2] - pwm[3]),
+            ),
+        }
+    }
+
+    /// Inverse of eq. 11: the four PWM signals that produce a thrust and torque (closed form of the
+    /// inverse mixer matrix; no clamping).
+    pub fn pwm_from_wrench(&self, wrench: &Wrench) -> Vector4<f64> {
+        let (kt, ko, l) = (self.k_t, self.k_o, self.arm_length);
+        let t = wrench.thrust / (4.0 * kt);
+        let x = wrench.torque[0] / (2.0 * kt * l);
+        let y = wrench.torque[1] / (2.0 * kt * l);
+        let z = wrench.torque[2] / (4.0 * ko);
+        Vector4::new(t + y + z, t + x - z, t - y + z, t - x - z)
+    }
+
+    /// The PWM at which the vehicle hovers: m g / (4 K_t).
+    pub fn hover_pwm(&self) -> f64 {
+        self.mass * self.gravity / (4.0 * self.k_t)
+    }
+}
+
+/// Clamps each PWM signal to [0, 1] (the motors' admissible range) and reports which were clipped.
+pub fn saturate_pwm(pwm_cmd: &Vector4<f64>) -> (Vector4<f64>, [bool; 4]) {
+    let mut out = *pwm_cmd;
+    let mut clipped = [false; 4];
+    for i in 0..4 {
+        let c = pwm_cmd[i].clamp(0.0, 1.0);
+        clipped[i] = c != pwm_cmd[i];
+        out[i] = c;
+    }
+    (out, clipped)
+}
+
+/// Eq. 7: the rotation matrix R_B^I that maps body-frame vectors into the inertial frame,
+/// `v_world = world_from_body(Theta) * v_body`, with Theta = [phi, theta, psi] (Z-Y-X order).
+pub fn world_from_body(attitude: &Vector3<f64>) -> Matrix3<f64> {
+    let (sf, cf) = attitude[0].sin_cos();
+    let (st, ct) = attitude[1].sin_cos();
+    let (sp, cp) = attitude[2].sin_cos();
+    Matrix3::new(
+        ct * cp,
+        sf * st * cp - cf * sp,
+        cf * st * cp + sf * sp,
+        ct * sp,
+        sf * st * sp + cf * cp,
+        cf * st * sp - sf * cp,
+        -st,
+        sf * ct,
+        cf * ct,
+    )
+}
+
+/// Eq. 3: W_B^I, the map from body rates to Euler-angle rates, `Theta_dot = W(Theta) omega`.
+/// Singular at |theta| = pi/2 (Assumption 1).
+pub fn euler_rates_from_body_rates(attitude: &Vector3<f64>) -> Matrix3<f64> {
+    let (sf, cf) = attitude[0].sin_cos();
+    let (st, ct) = attitude[1].sin_cos();
+    let tt = st / ct;
+    Matrix3::new(1.0, sf * tt, cf * tt, 0.0, cf, -sf, 0.0, sf / ct, cf / ct)
+}
+
+/// Eq. 85: the inverse of eq. 3, `omega = W^-1(Theta) Theta_dot`.
+pub fn body_rates_from_euler_rates(attitude: &Vector3<f64>) -> Matrix3<f64> {
+    let (sf, cf) = attitude[0].sin_cos();
+    let (st, ct) = attitude[1].sin_cos();
+    Matrix3::new(1.0, 0.0, -st, 0.0, cf, sf * ct, 0.0, -sf, cf * ct)
+}
+
+/// Time derivative of `body_rates_from_euler_rates(Theta)` along `Theta_dot`.
+pub fn body_rates_from_euler_rates_dot(
+    attitude: &Vector3<f64>,
+    attitude_rate: &Vector3<f64>,
+) -> Matrix3<f64> {
+    let (sf, cf) = attitude[0].sin_cos();
+    let (st, ct) = attitude[1].sin_cos();
+    let (df, dt) = (attitude_rate[0], attitude_rate[1]);
+    Matrix3::new(
+        0.0,
+        0.0,
+        -ct * dt,
+        0.0,
+        -sf * df,
+        cf * ct * df - sf * st * dt,
+        0.0,
+        -cf * df,
+        -sf * ct * df - cf * st * dt,
+    )
+}
+
+/// Eq. 6: resultant of lift and gravity in the inertial frame, F = R_B^I z_u T - z_u m g_I.
+pub fn resultant_force_world(
+    vehicle: &Vehicle,
+    attitude: &Vector3<f64>,
+    thrust: f64,
+) -> Vector3<f64> {
+    let (sf, cf) = attitude[0].sin_cos();
+    let (st, ct) = attitude[1].sin_cos();
+    let (sp, cp) = attitude[2].sin_cos();
+    // Third column of eq. 7.
+    let body_z_world = Vector3::new(cf * st * cp + sf * sp, cf * st * sp - sf * cp, cf * ct);
+    body_z_world * thrust - Vector3::new(0.0, 0.0, vehicle.mass * vehicle.gravity)
+}
+
+/// Eq. 12's drift f_1 acceleration rows: -k v / m.
+pub fn drag_acceleration(vehicle: &Vehicle, velocity: &Vector3<f64>) -> Vector3<f64> {
+    Vector3::new(
+        -vehicle.drag[0] * velocity[0] / vehicle.mass,
+        -vehicle.drag[1] * velocity[1] / vehicle.mass,
+        -vehicle.drag[2] * velocity[2] / vehicle.mass,
+    )
+}
+
+/// Eq. 13's drift f_2 rate rows: the gyroscopic term -I^-1 (omega x I omega) for diagonal I.
+pub fn gyroscopic_acceleration(vehicle: &Vehicle, w: &Vector3<f64>) -> Vector3<f64> {
+    let [ixx, iyy, izz] = vehicle.inertia;
+    Vector3::new(
+        w[1] * w[2] * (iyy - izz) / ixx,
+        w[0] * w[2] * (izz - ixx) / iyy,
+        w[0] * w[1] * (ixx - iyy) / izz,
+    )
+}
+
+/// Derivative of the rigid-body state, eqs. 1, 2, 4, 5, under a rotor wrench and the compound
+/// disturbances `d_p` (force, inertial frame) and `d_a` (torque, body frame).
+pub fn rigid_body_derivative(
+    vehicle: &Vehicle,
+    x: &RigidBodyState,
+    wrench: &Wrench,
+    d_p: &Vector3<f64>,
+    d_a: &Vector3<f64>,
+) -> RigidBodyState {
+    let force = resultant_force_world(vehicle, &x.attitude, wrench.thrust);
+    let accel = drag_acceleration(vehicle, &x.velocity) + (force + d_p) / vehicle.mass;
+    let w = &x.body_rates;
+    let inv_i = Vector3::new(
+        1.0 / vehicle.inertia[0],
+        1.0 / vehicle.inertia[1],
+        1.0 / vehicle.inertia[2],
+    );
+    let rates_dot =
+        gyroscopic_acceleration(vehicle, w) + (wrench.torque + d_a).component_mul(&inv_i);
+    RigidBodyState {
+        position: x.velocity,
+        velocity: accel,
+        attitude: euler_rates_from_body_rates(&x.attitude) * w,
+        body_rates: rates_dot,
+    }
+}

@@ -1,0 +1,266 @@
+//! Run metrics, accumulated at every integration step (not from the decimated recording).
+
+use serde::{Deserialize, Serialize};
+
+use crate::telemetry::Sample;
+
+/// The printed converged W_c1 of the paper (Section 5).
+pub const PAPER_W_C1: [f64; 9] = [
+    11.3714, 9.4718, 11.3713, 9.4718, 13.1589, 11.3203, 7.6718, 7.6718, 7.4279,
+];
+/// The printed converged W_c2 of the paper (Section 5); only the first 12 entries have a known basis.
+pub const PAPER_W_C2: [f64; 33] = [
+    0.7500, 0.0646, 0.7182, 0.0630, 0.8202, 0.0888, 0.0214, -0.0006, -0.0004, 0.0221, -0.0024,
+    0.0287, 0.0092, 0.0045, 0.0346, -0.0059, -0.0096, 0.0453, 0.0340, 0.0211, 0.0106, -0.0025,
+    0.0039, -0.0045, 0.0227, 0.0126, 0.0155, 0.0076, 0.0256, 0.0020, 0.0016, 0.0090, -0.0185,
+];
+
+/// Summary of a run.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Metrics {
+    /// Controller name.
+    pub controller: String,
+    /// Simulated time covered, s.
+    pub duration: f64,
+    /// Start of the steady window, s.
+    pub steady_window_start: f64,
+    /// RMS of the x, y, z position error over the whole run, m.
+    pub position_rms: [f64; 3],
+    /// Largest |error| of x, y, z over the whole run, m.
+    pub position_max_abs: [f64; 3],
+    /// RMS yaw error over the whole run, rad.
+    pub yaw_rms: f64,
+    /// Largest |yaw error| over the whole run, rad.
+    pub yaw_max_abs: f64,
+    /// RMS of x, y, z position error in the steady window, m.
+    pub position_rms_steady: [f64; 3],
+    /// Largest |error| of x, y, z in the steady window, m.
+    pub position_max_abs_steady: [f64; 3],
+    /// Largest position error norm in the steady window, m.
+    pub position_error_norm_max_steady: f64,
+    /// RMS yaw error in the steady window, rad.
+    pub yaw_rms_steady: f64,
+    /// Largest |yaw error| in the steady window, rad.
+    pub yaw_max_abs_steady: f64,
+    /// Largest |roll| or |pitch| error over the run, rad.
+    pub tilt_error_max_abs: f64,
+    /// Control effort: time average of sum_i u_i² (applied PWM).
+    pub control_effort: f64,
+    /// Smallest and largest applied PWM.
+    pub pwm_range: [f64; 2],
+    /// Fraction of motor samples whose command the saturation clipped.
+    pub saturated_fraction: f64,
+    /// RMS of d_p - d_p_hat per axis after `estimation_window_start`, N.
+    pub d_p_estimation_rms: [f64; 3],
+    /// RMS of d_a - d_a_hat per axis after `estimation_window_start`, N·m.
+    pub d_a_estimation_rms: [f64; 3],
+    /// RMS of d_p per axis after `estimation_window_start`, N.
+    pub d_p_rms: [f64; 3],
+    /// RMS of d_a per axis after `estimation_window_start`, N·m.
+    pub d_a_rms: [f64; 3],
+    /// Final W_c1.
+    pub final_w_c1: Vec<f64>,
+    /// Final W_c2.
+    pub final_w_c2: Vec<f64>,
+    /// Initial W_c1.
+    pub initial_w_c1: Vec<f64>,
+    /// Initial W_c2.
+    pub initial_w_c2: Vec<f64>,
+    /// Riccati-optimal W_c1 for the scenario's Q_1, R_1.
+    pub riccati_w_c1: Vec<f64>,
+    /// Largest relative deviation of the final W_c1 from the paper's printed W_c1.
+    pub w_c1_max_rel_error_paper: f64,
+    /// Largest relative deviation of the final W_c1 from the Riccati solution.
+    pub w_c1_max_rel_error_riccati: f64,
+    /// Time from which every entry of W_c1 stayed within 1 % of the printed W_c1 (None: never).
+    pub w_c1_within_1pct_since: Option<f64>,
+    /// Largest |change| of any W_c2 entry from its initial value.
+    pub w_c2_max_abs_change: f64,
+    /// Largest relative change of the first 12 W_c2 entries from their initial values.
+    pub w_c2_max_rel_change_first12: f64,
+    /// Fraction of steps on which the position critic's switch Pi was 1.
+    pub pi_fraction: [f64; 2],
+}
+
+#[derive(Clone, Debug, Default)]
+struct Moments {
+    n: u64,
+    sum_sq: [f64; 3],
+}
+
+impl Moments {
+    fn add(&mut self, v: [f64; 3]) {
+        self.n += 1;
+        for k in 0..3 {
+            self.sum_sq[k] += v[k] * v[k];
+        }
+    }
+    fn rms(&self) -> [f64; 3] {
+        if self.n == 0 {
+            return [0.0; 3];
+        }
+        let n = self.n as f64;
+        [
+            (self.sum_sq[0] / n).sqrt(),
+            (self.sum_sq[1] / n).sqrt(),
+            (self.sum_sq[2] / n).sqrt(),
+        ]
+    }
+}
+
+/// Accumulates [`Metrics`] step by step.
+#[derive(Clone, Debug, Default)]
+pub struct MetricsAccumulator {
+    steady_start: f64,
+    estimation_start: f64,
+    all: Moments,
+    steady: Moments,
+    max_all: [f64; 3],
+    max_steady: [f64; 3],
+    norm_max_steady: f64,
+    yaw_sq: [f64; 2],
+    yaw_max: [f64; 2],
+    tilt_max: f64,
+    effort: f64,
+    pwm_range: [f64; 2],
+    saturated: u64,
+    d_p_err: Moments,
+    d_a_err: Moments,
+    d_p: Moments,
+    d_a: Moments,
+    pi: [u64; 2],
+    in_band_since: Option<f64>,
+    initial: Option<(Vec<f64>, Vec<f64>)>,
+    last: Option<Sample>,
+}
+
+impl MetricsAccumulator {
+    /// A fresh accumulator for the given windows.
+    pub fn new(steady_start: f64, estimation_start: f64) -> Self {
+        Self {
+            steady_start,
+            estimation_start,
+            pwm_range: [f64::INFINITY, f64::NEG_INFINITY],
+            ..Default::default()
+        }
+    }
+
+    /// Adds the sample of one step.
+    pub fn add(&mut self, s: &Sample) {
+        let e = [s.e1[0], s.e1[1], s.e1[2]];
+        self.all.add(e);
+        let yaw = s.e2[2];
+        self.yaw_sq[0] += yaw * yaw;
+        self.yaw_max[0] = self.yaw_max[0].max(yaw.abs());
+        for k in 0..3 {
+            self.max_all[k] = self.max_all[k].max(e[k].abs());
+        }
+        if s.t >= self.steady_start {
+            self.steady.add(e);
+            self.yaw_sq[1] += yaw * yaw;
+            self.yaw_max[1] = self.yaw_max[1].max(yaw.abs());
+            for k in 0..3 {
+                self.max_steady[k] = self.max_steady[k].max(e[k].abs());
+            }
+            self.norm_max_steady = self.norm_max_steady.max(s.position_error_norm());
+        }
+        self.tilt_max = self.tilt_max.max(s.e2[0].abs()).max(s.e2[1].abs());
+        for u in s.pwm {
+            self.effort += u * u;
+            self.pwm_range[0] = self.pwm_range[0].min(u);
+            self.pwm_range[1] = self.pwm_range[1].max(u);
+        }
+        self.saturated += s.saturated.iter().filter(|b| **b).count() as u64;
+        if s.t >= self.estimation_start {
+            let sub = |a: [f64; 3], b: [f64; 3]| [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
+            self.d_p_err.add(sub(s.d_p, s.d_p_hat));
+            self.d_a_err.add(sub(s.d_a, s.d_a_hat));
+            self.d_p.add(s.d_p);
+            self.d_a.add(s.d_a);
+        }
+        for k in 0..2 {
+            self.pi[k] += s.pi_flag[k] as u64;
+        }
+        let in_band = s
+            .w_c1
+            .iter()
+            .zip(PAPER_W_C1)
+            .all(|(w, p)| ((w - p) / p).abs() <= 0.01);
+        match (in_band, self.in_band_since) {
+            (true, None) => self.in_band_since = Some(s.t),
+            (false, Some(_)) => self.in_band_since = None,
+            _ => {}
+        }
+        if self.initial.is_none() {
+            self.initial = Some((s.w_c1.to_vec(), s.w_c2.to_vec()));
+        }
+        self.last = Some(*s);
+    }
+
+    /// The metrics so far. `riccati_w_c1` is the optimum for the scenario's Q_1, R_1.
+    pub fn finish(&self, controller: &str, riccati_w_c1: Option<[f64; 9]>) -> Metrics {
+        let n = self.all.n.max(1) as f64;
+        let ns = self.steady.n.max(1) as f64;
+        let last = self.last.unwrap_or_default();
+        let (w1_0, w2_0) = self.initial.clone().unwrap_or_default();
+        let rel = |a: &[f64], b: &[f64]| {
+            a.iter()
+                .zip(b)
+                .map(|(x, y)| ((x - y) / y).abs())
+                .fold(0.0f64, f64::max)
+        };
+        let riccati = riccati_w_c1.map(|r| r.to_vec()).unwrap_or_default();
+        Metrics {
+            controller: controller.to_string(),
+            duration: last.t,
+            steady_window_start: self.steady_start,
+            position_rms: self.all.rms(),
+            position_max_abs: self.max_all,
+            yaw_rms: (self.yaw_sq[0] / n).sqrt(),
+            yaw_max_abs: self.yaw_max[0],
+            position_rms_steady: self.steady.rms(),
+            position_max_abs_steady: self.max_steady,
+            position_error_norm_max_steady: self.norm_max_steady,
+            yaw_rms_steady: (self.yaw_sq[1] / ns).sqrt(),
+            yaw_max_abs_steady: self.yaw_max[1],
+            tilt_error_max_abs: self.tilt_max,
+            control_effort: self.effort / n,
+            pwm_range: if self.all.n > 0 {
+                self.pwm_range
+            } else {
+                [0.0; 2]
+            },
+            saturated_fraction: self.saturated as f64 / (4.0 * n),
+            d_p_estimation_rms: self.d_p_err.rms(),
+            d_a_estimation_rms: self.d_a_err.rms(),
+            d_p_rms: self.d_p.rms(),
+            d_a_rms: self.d_a.rms(),
+            w_c1_max_rel_error_paper: rel(&last.w_c1, &PAPER_W_C1),
+            w_c1_max_rel_error_riccati: if riccati.is_empty() {
+                f64::NAN
+            } else {
+                rel(&last.w_c1, &riccati)
+            },
+            w_c1_within_1pct_since: self.in_band_since,
+            w_c2_max_abs_change: last
+                .w_c2
+                .iter()
+                .zip(&w2_0)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max),
+            w_c2_max_rel_change_first12: last
+                .w_c2
+                .iter()
+                .zip(&w2_0)
+                .take(12)
+                .map(|(a, b)| ((a - b) / b).abs())
+                .fold(0.0, f64::max),
+            pi_fraction: [self.pi[0] as f64 / n, self.pi[1] as f64 / n],
+            final_w_c1: last.w_c1.to_vec(),
+            final_w_c2: last.w_c2.to_vec(),
+            initial_w_c1: w1_0,
+            initial_w_c2: w2_0,
+            riccati_w_c1: riccati,
+        }
+    }
+}

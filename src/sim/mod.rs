@@ -1,0 +1,584 @@
+//! The closed loop: plant, reference, disturbance and controller integrated together by a fixed-step
+//! RK4, with the controller evaluated at every stage (the paper's continuous-time design) or sampled
+//! with a zero-order hold; a recorder and metrics. Drive it with [`Simulation::step`] or
+//! [`Simulation::run_until`] (a GUI frame calls these), read [`Simulation::latest`],
+//! [`Simulation::recording`] and [`Simulation::metrics`].
+
+pub mod metrics;
+
+use nalgebra::{Vector3, Vector4};
+
+use crate::control::adp::{AdpController, CriticWeights, position_riccati_weights};
+use crate::control::{Actuator, ControlInput, ControlOutput, Controller, ControllerState};
+use crate::disturbance::{Disturbance, DisturbanceSpec};
+use crate::model::{RigidBodyState, Vehicle, resultant_force_world, rigid_body_derivative};
+use crate::reference::{Reference, ReferenceSample, ReferenceSpec};
+use crate::scenario::{Scenario, ScenarioError};
+use crate::telemetry::{Recording, Sample};
+pub use metrics::{Metrics, MetricsAccumulator, PAPER_W_C1, PAPER_W_C2};
+
+/// Why a simulation cannot start or stopped.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SimError {
+    /// The scenario is invalid.
+    #[error(transparent)]
+    Scenario(#[from] ScenarioError),
+    /// The closed loop left its limits.
+    #[error("diverged at t = {t:.3} s: {limit} ({state})")]
+    Diverged {
+        /// Time of the violation, s.
+        t: f64,
+        /// Which limit, with its value.
+        limit: String,
+        /// The state at that time.
+        state: String,
+    },
+}
+
+/// The plant's full state: rigid body plus the motors' effective PWM (used with the motor lag).
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct PlantState {
+    /// Rigid body.
+    pub body: RigidBodyState,
+    /// Effective PWM of each motor (eq. 9's lag state).
+    pub motors: Vector4<f64>,
+}
+
+impl PlantState {
+    fn add_scaled(&self, k: f64, d: &PlantState) -> PlantState {
+        PlantState {
+            body: RigidBodyState {
+                position: self.body.position + d.body.position * k,
+                velocity: self.body.velocity + d.body.velocity * k,
+                attitude: self.body.attitude + d.body.attitude * k,
+                body_rates: self.body.body_rates + d.body.body_rates * k,
+            },
+            motors: self.motors + d.motors * k,
+        }
+    }
+}
+
+/// Memo of the time-only signals for the two most recent instants (RK4 visits each twice).
+#[derive(Clone, Copy, Debug, Default)]
+struct ExogenousMemo {
+    slots: [(u64, ReferenceSample, Vector3<f64>, Vector3<f64>); 2],
+    next: usize,
+}
+
+/// A running closed-loop simulation.
+pub struct Simulation {
+    scenario: Scenario,
+    vehicle: Vehicle,
+    reference: ReferenceSpec,
+    disturbance: DisturbanceSpec,
+    controller: Box<dyn Controller>,
+    plant: PlantState,
+    ctrl: ControllerState,
+    t: f64,
+    steps: u64,
+    dt: f64,
+    record_every: u64,
+    hold_every: Option<u64>,
+    held_pwm: Vector4<f64>,
+    recording: Recording,
+    latest: Sample,
+    metrics: MetricsAccumulator,
+    riccati_w_c1: Option<[f64; 9]>,
+    memo: ExogenousMemo,
+    failure: Option<SimError>,
+    out: ControlOutput,
+}
+
+impl Simulation {
+    /// Builds the simulation of a scenario (validating it, loading a weights file if it names one).
+    pub fn new(scenario: &Scenario) -> Result<Self, SimError> {
+        scenario.validate()?;
+        let weights = scenario.load_weights()?;
+        Self::with_weights(scenario, weights.as_ref())
+    }
+
+    /// Builds the simulation with explicitly given initial weights (overriding the scenario's).
+    pub fn with_weights(
+        scenario: &Scenario,
+        weights: Option<&CriticWeights>,
+    ) -> Result<Self, SimError> {
+        scenario.validate()?;
+        let controller = AdpController::new(
+            &scenario.vehicle,
+            &scenario.controller,
+            weights,
+            scenario.seed,
+        )
+        .map_err(|e| ScenarioError::Invalid {
+            field: "controller".into(),
+            value: String::new(),
+            reason: e.to_string(),
+        })?;
+        Ok(Self::with_controller(scenario, Box::new(controller)))
+    }
+
+    /// Builds the simulation around any controller (a baseline, say).
+    pub fn with_controller(scenario: &Scenario, controller: Box<dyn Controller>) -> Self {
+        let i = &scenario.initial;
+        let plant = PlantState {
+            body: RigidBodyState {
+                position: Vector3::from(i.position),
+                velocity: Vector3::from(i.velocity),
+                attitude: Vector3::from(i.attitude),
+                body_rates: Vector3::from(i.body_rates),
+            },
+            motors: Vector4::repeat(0.0),
+        };
+        let dt = scenario.integrator.dt;
+        let record_every = ((1.0 / (scenario.run.record_rate * dt)).round() as u64).max(1);
+        let hold_every = scenario
+            .integrator
+            .controller_rate
+            .map(|r| ((1.0 / (r * dt)).round() as u64).max(1));
+        let ctrl = controller.initial_state();
+        let mut sim = Self {
+            scenario: scenario.clone(),
+            vehicle: scenario.vehicle.clone(),
+            reference: scenario.reference.clone(),
+            disturbance: scenario.disturbance.clone(),
+            controller,
+            plant,
+            ctrl,
+            t: 0.0,
+            steps: 0,
+            dt,
+            record_every,
+            hold_every,
+            held_pwm: Vector4::zeros(),
+            recording: Recording::default(),
+            latest: Sample::default(),
+            metrics: MetricsAccumulator::new(
+                scenario.run.steady_window_start,
+                scenario.run.estimation_window_start,
+            ),
+            riccati_w_c1: position_riccati_weights(
+                &scenario.vehicle,
+                &scenario.controller.position_critic,
+            ),
+            memo: ExogenousMemo::default(),
+            failure: None,
+            out: ControlOutput::default(),
+        };
+        // With the motor lag the motors start at the first command, clamped.
+        if scenario.vehicle.motor_bandwidth.is_some() {
+            sim.evaluate_at(0.0, &plant, &ctrl, None);
+            let (clamped, _) = crate::model::saturate_pwm(&sim.out.pwm_cmd);
+            sim.plant.motors = clamped;
+        }
+        sim
+    }
+
+    /// The scenario being simulated.
+    pub fn scenario(&self) -> &Scenario {
+        &self.scenario
+    }
+
+    /// Simulated time, s.
+    pub fn time(&self) -> f64 {
+        self.t
+    }
+
+    /// Integration step, s.
+    pub fn dt(&self) -> f64 {
+        self.dt
+    }
+
+    /// The controller's name.
+    pub fn controller_name(&self) -> &str {
+        self.controller.name()
+    }
+
+    /// The plant state now.
+    pub fn plant(&self) -> &PlantState {
+        &self.plant
+    }
+
+    /// The most recent sample (updated every step, whatever the recording rate).
+    pub fn latest(&self) -> &Sample {
+        &self.latest
+    }
+
+    /// The decimated recording so far.
+    pub fn recording(&self) -> &Recording {
+        &self.recording
+    }
+
+    /// Takes the recording out (for long runs whose caller keeps it).
+    pub fn take_recording(&mut self) -> Recording {
+        std::mem::take(&mut self.recording)
+    }
+
+    /// The metrics so far.
+    pub fn metrics(&self) -> Metrics {
+        self.metrics
+            .finish(self.controller.name(), self.riccati_w_c1)
+    }
+
+    /// The Riccati-optimal W_c1 of the scenario's Q_1, R_1 (the target the learning should reach).
+    pub fn riccati_w_c1(&self) -> Option<[f64; 9]> {
+        self.riccati_w_c1
+    }
+
+    /// The current critic weights.
+    pub fn weights(&self) -> CriticWeights {
+        let (w1, w2) = AdpController::weights(&self.ctrl);
+        CriticWeights {
+            w_c1: w1.to_vec(),
+            w_c2: w2.to_vec(),
+            learned_for: self.t,
+            scenario: self.scenario.name.clone(),
+        }
+    }
+
+    /// Whether the run stopped on a limit.
+    pub fn failure(&self) -> Option<&SimError> {
+        self.failure.as_ref()
+    }
+
+    /// Whether the horizon `run.duration` is reached.
+    pub fn finished(&self) -> bool {
+        self.t >= self.scenario.run.duration - 0.5 * self.dt
+    }
+
+    /// The reference position sampled over `[t0, t1]` at `n` points (for drawing the whole path).
+    pub fn reference_path(&self, t0: f64, t1: f64, n: usize) -> Vec<[f64; 3]> {
+        let n = n.max(2);
+        (0..n)
+            .map(|k| {
+                let t = t0 + (t1 - t0) * k as f64 / (n - 1) as f64;
+                self.reference.sample(t).position.into()
+            })
+            .collect()
+    }
+
+    /// Replaces the scenario while running: vehicle, reference, disturbance, controller gains, learning
+    /// switches, probing, limits, record rate and dt take effect now, keeping the current state (the
+    /// critic weights and observer states carry over). Returns the fields that only take effect after
+    /// a reset ([`Scenario::fields_needing_reset`]).
+    pub fn apply_live(&mut self, scenario: &Scenario) -> Result<Vec<&'static str>, SimError> {
+        scenario.validate()?;
+        let pending = self.scenario.fields_needing_reset(scenario);
+        let controller =
+            AdpController::new(&scenario.vehicle, &scenario.controller, None, scenario.seed)
+                .map_err(|e| ScenarioError::Invalid {
+                    field: "controller".into(),
+                    value: String::new(),
+                    reason: e.to_string(),
+                })?;
+        let ctrl = self.ctrl;
+        self.controller = Box::new(controller);
+        self.ctrl = ctrl;
+        self.vehicle = scenario.vehicle.clone();
+        self.reference = scenario.reference.clone();
+        self.disturbance = scenario.disturbance.clone();
+        self.dt = scenario.integrator.dt;
+        self.record_every = ((1.0 / (scenario.run.record_rate * self.dt)).round() as u64).max(1);
+        if pending.is_empty() {
+            self.hold_every = scenario
+                .integrator
+                .controller_rate
+                .map(|r| ((1.0 / (r * self.dt)).round() as u64).max(1));
+        }
+        self.riccati_w_c1 =
+            position_riccati_weights(&scenario.vehicle, &scenario.controller.position_critic);
+        self.memo = ExogenousMemo::default();
+        let base = self.scenario.base_dir.clone();
+        self.scenario = scenario.clone();
+        if self.scenario.base_dir.is_none() {
+            self.scenario.base_dir = base;
+        }
+        Ok(pending)
+    }
+
+    fn exogenous(&mut self, t: f64) -> (ReferenceSample, Vector3<f64>, Vector3<f64>) {
+        let bits = t.to_bits();
+        for slot in &self.memo.slots {
+            if slot.0 == bits {
+                return (slot.1, slot.2, slot.3);
+            }
+        }
+        let r = self.reference.sample(t);
+        let (d_p, d_a) = self.disturbance.at(t);
+        let next = self.memo.next;
+        self.memo.slots[next] = (bits, r, d_p, d_a);
+        self.memo.next = 1 - next;
+        (r, d_p, d_a)
+    }
+
+    /// Evaluates the closed loop at one instant: the controller (unless `held` gives the PWM command
+    /// of a sampled controller) and the plant derivative. Leaves the controller output in `self.out`.
+    fn evaluate_at(
+        &mut self,
+        t: f64,
+        x: &PlantState,
+        xc: &ControllerState,
+        held: Option<&Vector4<f64>>,
+    ) -> (PlantState, Vector3<f64>, Vector3<f64>, ReferenceSample) {
+        let (r, d_p, d_a) = self.exogenous(t);
+        let actuator = Actuator {
+            vehicle: &self.vehicle,
+            motor_pwm: self.vehicle.motor_bandwidth.map(|_| x.motors),
+        };
+        match held {
+            None => {
+                let input = ControlInput {
+                    t,
+                    state: &x.body,
+                    reference: &r,
+                    actuator,
+                };
+                self.controller.evaluate(&input, xc, &mut self.out);
+            }
+            Some(pwm) => {
+                self.out.pwm_cmd = *pwm;
+                self.out.actuation = actuator.apply(pwm);
+            }
+        }
+        let body_dot = rigid_body_derivative(
+            &self.vehicle,
+            &x.body,
+            &self.out.actuation.wrench,
+            &d_p,
+            &d_a,
+        );
+        let motors_dot = match self.vehicle.motor_bandwidth {
+            Some(bw) => {
+                let (clamped, _) = crate::model::saturate_pwm(&self.out.pwm_cmd);
+                (clamped - x.motors) * bw
+            }
+            None => Vector4::zeros(),
+        };
+        (
+            PlantState {
+                body: body_dot,
+                motors: motors_dot,
+            },
+            d_p,
+            d_a,
+            r,
+        )
+    }
+
+    fn sample_now(
+        &self,
+        x: &PlantState,
+        d_p: &Vector3<f64>,
+        d_a: &Vector3<f64>,
+        r: &ReferenceSample,
+    ) -> Sample {
+        let o = &self.out;
+        let tel = &o.telemetry;
+        let b = &x.body;
+        Sample {
+            t: self.t,
+            position: b.position.into(),
+            velocity: b.velocity.into(),
+            attitude: b.attitude.into(),
+            body_rates: b.body_rates.into(),
+            position_ref: r.position.into(),
+            velocity_ref: r.velocity.into(),
+            attitude_ref: tel.attitude_ref.into(),
+            body_rates_ref: tel.body_rates_ref.into(),
+            e1: tel.e1,
+            e2: tel.e2,
+            d_p: (*d_p).into(),
+            d_p_hat: tel.d_p_hat.into(),
+            d_a: (*d_a).into(),
+            d_a_hat: tel.d_a_hat.into(),
+            w_c1: tel.w_c1,
+            w_c2: tel.w_c2,
+            pwm_cmd: o.pwm_cmd.into(),
+            pwm: o.actuation.pwm.into(),
+            thrust: o.actuation.wrench.thrust,
+            torque: o.actuation.wrench.torque.into(),
+            force_world: resultant_force_world(
+                &self.vehicle,
+                &b.attitude,
+                o.actuation.wrench.thrust,
+            )
+            .into(),
+            hjb_residual: tel.hjb_residual,
+            pi_flag: tel.pi_flag,
+            saturated: o.actuation.saturated,
+            probing: tel.probing,
+        }
+    }
+
+    /// Advances one step of `dt`. After a limit is broken every call returns that error.
+    pub fn step(&mut self) -> Result<(), SimError> {
+        if let Some(f) = &self.failure {
+            return Err(f.clone());
+        }
+        let h = self.dt;
+        let t = self.t;
+        let x = self.plant;
+        let xc = self.ctrl;
+
+        let sampled = self.hold_every.map(|every| self.steps % every == 0);
+        let (held, ctrl_next) = match sampled {
+            None => (None, None),
+            Some(true) => {
+                // Sample the controller now; its states advance by Euler over the hold period.
+                self.evaluate_at(t, &x, &xc, None);
+                self.held_pwm = self.out.pwm_cmd;
+                let period = h * self.hold_every.unwrap_or(1) as f64;
+                (Some(self.held_pwm), Some(xc + self.out.state_dot * period))
+            }
+            Some(false) => (Some(self.held_pwm), Some(xc)),
+        };
+
+        // Stage 1 (also the sample of this instant).
+        let (k1, d_p, d_a, r) = self.evaluate_at(t, &x, &xc, held.as_ref());
+        let c1 = self.out.state_dot;
+        if sampled != Some(false) || held.is_none() {
+            self.latest = self.sample_now(&x, &d_p, &d_a, &r);
+        } else {
+            // Between samples the controller telemetry is that of the last sample; refresh the plant part.
+            let keep = self.latest;
+            self.latest = self.sample_now(&x, &d_p, &d_a, &r);
+            self.latest.d_p_hat = keep.d_p_hat;
+            self.latest.d_a_hat = keep.d_a_hat;
+            self.latest.e1 = keep.e1;
+            self.latest.e2 = keep.e2;
+            self.latest.attitude_ref = keep.attitude_ref;
+            self.latest.body_rates_ref = keep.body_rates_ref;
+        }
+        self.metrics.add(&self.latest);
+        if self.steps % self.record_every == 0 {
+            self.recording.samples.push(self.latest);
+        }
+
+        let x2 = x.add_scaled(0.5 * h, &k1);
+        let xc2 = if held.is_some() {
+            xc
+        } else {
+            xc + c1 * (0.5 * h)
+        };
+        let (k2, ..) = self.evaluate_at(t + 0.5 * h, &x2, &xc2, held.as_ref());
+        let c2 = self.out.state_dot;
+        let x3 = x.add_scaled(0.5 * h, &k2);
+        let xc3 = if held.is_some() {
+            xc
+        } else {
+            xc + c2 * (0.5 * h)
+        };
+        let (k3, ..) = self.evaluate_at(t + 0.5 * h, &x3, &xc3, held.as_ref());
+        let c3 = self.out.state_dot;
+        let x4 = x.add_scaled(h, &k3);
+        let xc4 = if held.is_some() { xc } else { xc + c3 * h };
+        let (k4, ..) = self.evaluate_at(t + h, &x4, &xc4, held.as_ref());
+        let c4 = self.out.state_dot;
+
+        let sixth = h / 6.0;
+        let mut next = x.add_scaled(sixth, &k1);
+        next = next.add_scaled(2.0 * sixth, &k2);
+        next = next.add_scaled(2.0 * sixth, &k3);
+        next = next.add_scaled(sixth, &k4);
+        self.plant = next;
+        self.ctrl = match ctrl_next {
+            Some(c) => c,
+            None => xc + (c1 + (c2 + c3) * 2.0 + c4) * sixth,
+        };
+        self.steps += 1;
+        self.t = self.steps as f64 * h;
+        if let Err(e) = self.check_limits() {
+            self.failure = Some(e.clone());
+            return Err(e);
+        }
+        Ok(())
+    }
+
+    /// Runs until time `t_end` (or the first broken limit).
+    pub fn run_until(&mut self, t_end: f64) -> Result<(), SimError> {
+        while self.t < t_end - 0.5 * self.dt {
+            self.step()?;
+        }
+        Ok(())
+    }
+
+    /// Runs to the scenario's horizon, calling `progress(t)` about every simulated second.
+    pub fn run_to_end(&mut self, mut progress: impl FnMut(f64)) -> Result<(), SimError> {
+        let end = self.scenario.run.duration;
+        let mut next_report = self.t.floor() + 1.0;
+        while self.t < end - 0.5 * self.dt {
+            self.step()?;
+            if self.t >= next_report {
+                progress(self.t);
+                next_report += 1.0;
+            }
+        }
+        progress(self.t);
+        Ok(())
+    }
+
+    fn check_limits(&self) -> Result<(), SimError> {
+        let b = &self.plant.body;
+        let l = &self.scenario.limits;
+        let state = || {
+            format!(
+                "P = [{:.3}, {:.3}, {:.3}] m, v = [{:.3}, {:.3}, {:.3}] m/s, Theta = [{:.3}, {:.3}, {:.3}] rad, omega = [{:.3}, {:.3}, {:.3}] rad/s",
+                b.position[0],
+                b.position[1],
+                b.position[2],
+                b.velocity[0],
+                b.velocity[1],
+                b.velocity[2],
+                b.attitude[0],
+                b.attitude[1],
+                b.attitude[2],
+                b.body_rates[0],
+                b.body_rates[1],
+                b.body_rates[2]
+            )
+        };
+        let fail = |limit: String| {
+            Err(SimError::Diverged {
+                t: self.t,
+                limit,
+                state: state(),
+            })
+        };
+        let all = [b.position, b.velocity, b.attitude, b.body_rates];
+        if all.iter().any(|v| v.iter().any(|x| !x.is_finite())) {
+            return fail("state is not finite".into());
+        }
+        for (k, name) in [(0, "roll |phi|"), (1, "pitch |theta|")] {
+            if b.attitude[k].abs() >= l.max_tilt {
+                return fail(format!(
+                    "{name} = {:.4} rad reached limits.max_tilt = {:.4} rad (Assumption 1: below pi/2)",
+                    b.attitude[k].abs(),
+                    l.max_tilt
+                ));
+            }
+        }
+        let e = self.latest.position_error_norm();
+        if e > l.max_position_error {
+            return fail(format!(
+                "position error {e:.3} m exceeds limits.max_position_error = {} m",
+                l.max_position_error
+            ));
+        }
+        let w = b.body_rates.amax();
+        if w > l.max_body_rate {
+            return fail(format!(
+                "body rate {w:.3} rad/s exceeds limits.max_body_rate = {} rad/s",
+                l.max_body_rate
+            ));
+        }
+        if !self
+            .controller
+            .state_is_bounded(&self.ctrl, l.max_controller_state)
+        {
+            return fail(format!(
+                "a controller state (critic weight or observer) left [-{0}, {0}] (limits.max_controller_state)",
+                l.max_controller_state
+            ));
+        }
+        Ok(())
+    }
+}

@@ -148,8 +148,8 @@ fn load(common: &CommonArgs, default: &str) -> Result<Scenario, CliError> {
     let mut s = Scenario::load(common.scenario.as_deref().unwrap_or(default))?;
     if let Some(d) = common.duration {
         s.run.duration = d;
-        s.run.steady_window_start = s.run.steady_window_start.min(d);
-        s.run.estimation_window_start = s.run.estimation_window_start.min(d);
+        s.run.steady_window_start = s.run.steady_window_start.map(|w| w.min(0.5 * d));
+        s.run.estimation_window_start = s.run.estimation_window_start.map(|w| w.min(0.1 * d));
         s.validate()?;
     }
     Ok(s)

@@ -55,22 +55,29 @@ pub struct RunConfig {
     /// Recording rate, Hz (the recorder keeps every `1 / (rate dt)`-th step).
     #[serde(default = "default_record_rate")]
     pub record_rate: f64,
-    /// Start of the steady window of the metrics, s.
-    #[serde(default = "default_steady_start")]
-    pub steady_window_start: f64,
-    /// Start of the window of the disturbance-estimation metrics, s.
-    #[serde(default = "default_estimation_start")]
-    pub estimation_window_start: f64,
+    /// Start of the steady window of the metrics, s (absent: half the horizon).
+    #[serde(default)]
+    pub steady_window_start: Option<f64>,
+    /// Start of the window of the disturbance-estimation metrics, s (absent: 2 s, or a tenth of a
+    /// shorter horizon).
+    #[serde(default)]
+    pub estimation_window_start: Option<f64>,
+}
+
+impl RunConfig {
+    /// The start of the steady window, s.
+    pub fn steady_start(&self) -> f64 {
+        self.steady_window_start.unwrap_or(0.5 * self.duration)
+    }
+    /// The start of the estimation window, s.
+    pub fn estimation_start(&self) -> f64 {
+        self.estimation_window_start
+            .unwrap_or((0.1 * self.duration).min(2.0))
+    }
 }
 
 fn default_record_rate() -> f64 {
     100.0
-}
-fn default_steady_start() -> f64 {
-    20.0
-}
-fn default_estimation_start() -> f64 {
-    2.0
 }
 
 impl Default for RunConfig {
@@ -78,8 +85,8 @@ impl Default for RunConfig {
         Self {
             duration: 40.0,
             record_rate: default_record_rate(),
-            steady_window_start: default_steady_start(),
-            estimation_window_start: default_estimation_start(),
+            steady_window_start: None,
+            estimation_window_start: None,
         }
     }
 }
@@ -729,20 +736,24 @@ impl Scenario {
             1.0 / self.integrator.dt.max(1e-9),
             true,
         );
-        c.range(
-            "run.steady_window_start",
-            self.run.steady_window_start,
-            0.0,
-            self.run.duration.max(0.0),
-            false,
-        );
-        c.range(
-            "run.estimation_window_start",
-            self.run.estimation_window_start,
-            0.0,
-            self.run.duration.max(0.0),
-            false,
-        );
+        if let Some(v) = self.run.steady_window_start {
+            c.range(
+                "run.steady_window_start",
+                v,
+                0.0,
+                self.run.duration.max(0.0),
+                false,
+            );
+        }
+        if let Some(v) = self.run.estimation_window_start {
+            c.range(
+                "run.estimation_window_start",
+                v,
+                0.0,
+                self.run.duration.max(0.0),
+                false,
+            );
+        }
         c.range(
             "limits.max_tilt",
             self.limits.max_tilt,

@@ -312,10 +312,20 @@ fn initial_weights<const N: usize>(
 
 /// Memo of the time-only inputs (probing) for the two most recent instants: RK4 evaluates each
 /// instant twice.
-#[derive(Clone, Copy, Debug, Default)]
+#[derive(Clone, Copy, Debug)]
 struct ProbeMemo {
     slots: [(u64, [f64; 6]); 2],
     next: usize,
+}
+
+impl Default for ProbeMemo {
+    fn default() -> Self {
+        // No time has these bits (a NaN pattern), so empty slots never match.
+        Self {
+            slots: [(u64::MAX, [0.0; 6]); 2],
+            next: 0,
+        }
+    }
 }
 
 /// The robust approximate-optimal controller.
@@ -477,6 +487,12 @@ impl Controller for AdpController {
         }
     }
 
+    fn state_is_bounded(&self, state: &ControllerState, limit: f64) -> bool {
+        state.as_slice()[..layout::END]
+            .iter()
+            .all(|v| v.abs() < limit)
+    }
+
     fn initial_state(&self) -> ControllerState {
         let mut s = ControllerState::zeros();
         s.as_mut_slice()[layout::W_C1..layout::W_C2].copy_from_slice(&self.w_c1_0);
@@ -606,6 +622,9 @@ impl Controller for AdpController {
                 .for_each(|d| *d = 0.0);
         }
 
+        if !input.telemetry {
+            return;
+        }
         let t = &mut out.telemetry;
         t.d_p_hat = d_p_hat;
         t.d_a_hat = d_a_hat;

@@ -64,6 +64,22 @@ impl Monomial {
         }
     }
 
+    /// Like [`Monomial::gradient`], from a table `pw[i][k] = e_i^k` (k = 0..=4) computed once per
+    /// evaluation for all terms.
+    #[inline(always)]
+    pub fn gradient_from_powers(&self, pw: &[[f64; 5]; 6]) -> (f64, f64) {
+        let (i, j) = (self.i as usize, self.j as usize);
+        let (a, b) = (self.a as usize, self.b as usize);
+        if b == 0 {
+            (a as f64 * pw[i][a - 1], 0.0)
+        } else {
+            (
+                a as f64 * pw[i][a - 1] * pw[j][b],
+                b as f64 * pw[i][a] * pw[j][b - 1],
+            )
+        }
+    }
+
     /// Human-readable name using the given component names.
     pub fn label(&self, names: &[&str; 6]) -> String {
         let p = |n: &str, k: u8| {
@@ -83,6 +99,19 @@ impl Monomial {
             )
         }
     }
+}
+
+/// The table `pw[i][k] = e_i^k`, k = 0..=4.
+#[inline(always)]
+pub fn power_table(e: &[f64; 6]) -> [[f64; 5]; 6] {
+    let mut pw = [[1.0; 5]; 6];
+    for (row, x) in pw.iter_mut().zip(e) {
+        row[1] = *x;
+        row[2] = x * x;
+        row[3] = row[2] * x;
+        row[4] = row[2] * row[2];
+    }
+    pw
 }
 
 #[inline]

@@ -4,7 +4,7 @@
 //! Both subsystems have the input matrix `g = [0_3; G]` with `G` diagonal (`G = I/m` for position,
 //! `G = I^-1` for attitude), so `g^T v = G v[3..6]` and `Xi = g R^-1 g^T` only touches the rate rows.
 
-use super::basis::Monomial;
+use super::basis::{Monomial, power_table};
 
 /// Settings of one critic.
 #[derive(Clone, Debug, PartialEq)]
@@ -42,11 +42,12 @@ impl<const N: usize> CriticSettings<N> {
     /// `nabla V = nabla phi_c^T W`: the gradient of the approximate value function (eq. 41).
     #[inline]
     pub fn value_gradient(&self, e: &[f64; 6], w: &[f64]) -> [f64; 6] {
+        let pw = power_table(e);
         let mut grad = [0.0; 6];
         for (m, wk) in self.basis.iter().zip(w) {
-            let ((i, gi), (j, gj)) = m.gradient(e);
-            grad[i] += wk * gi;
-            grad[j] += wk * gj;
+            let (gi, gj) = m.gradient_from_powers(&pw);
+            grad[m.i as usize] += wk * gi;
+            grad[m.j as usize] += wk * gj;
         }
         grad
     }
@@ -78,6 +79,8 @@ impl<const N: usize> CriticSettings<N> {
     /// with `sigma = nabla phi_c (f_e + g U_E)`, `e_c = e^T Q e + W^T sigma + U_E^T R U_E` (which equals
     /// eq. 43), `J = 1/2 e^T e` so `nabla J = e`, and Pi = 0 iff
     /// `nabla J^T (f_e + g U_E) + alpha_3 nabla J^T g g^T nabla J < 0`.
+    ///
+    /// The gradient rows of the basis are computed once, sparsely (two entries per term).
     #[inline]
     pub fn evaluate(
         &self,
@@ -87,7 +90,42 @@ impl<const N: usize> CriticSettings<N> {
         learn: bool,
         w_dot: &mut [f64],
     ) -> CriticEvaluation {
-        let u = self.feedback_input(e, w);
+        self.evaluate_with(e, f_e, w, learn, true, w_dot)
+    }
+
+    /// [`CriticSettings::evaluate`]; with `residual` false and `learn` false only the feedback input is
+    /// computed (the HJB residual and Pi are reported as 0).
+    #[inline]
+    pub fn evaluate_with(
+        &self,
+        e: &[f64; 6],
+        f_e: &[f64; 6],
+        w: &[f64],
+        learn: bool,
+        residual: bool,
+        w_dot: &mut [f64],
+    ) -> CriticEvaluation {
+        if !learn && !residual {
+            w_dot.iter_mut().for_each(|d| *d = 0.0);
+            return CriticEvaluation {
+                feedback: self.feedback_input(e, w),
+                hjb_residual: 0.0,
+                pi: false,
+            };
+        }
+        let pw = power_table(e);
+        let mut grads = [(0.0f64, 0.0f64); N];
+        let mut value_grad = [0.0; 6];
+        for ((m, g), wk) in self.basis.iter().zip(grads.iter_mut()).zip(w) {
+            *g = m.gradient_from_powers(&pw);
+            value_grad[m.i as usize] += wk * g.0;
+            value_grad[m.j as usize] += wk * g.1;
+        }
+        // Eq. 42: U_E = -1/2 R^-1 g^T nabla V.
+        let mut u = [0.0; 3];
+        for k in 0..3 {
+            u[k] = -0.5 * self.input_gain[k] * value_grad[k + 3] / self.r[k];
+        }
         // Nominal closed-loop error rate f_e + g U_E.
         let mut e_dot = *f_e;
         for k in 0..3 {
@@ -117,30 +155,34 @@ impl<const N: usize> CriticSettings<N> {
         let mut sigma = [0.0; N];
         let mut w_sigma = 0.0;
         let mut sigma_sq = 0.0;
-        for (k, m) in self.basis.iter().enumerate() {
-            let ((i, gi), (j, gj)) = m.gradient(e);
-            let s = gi * e_dot[i] + gj * e_dot[j];
-            sigma[k] = s;
-            w_sigma += w[k] * s;
-            sigma_sq += s * s;
+        for (((m, g), s), wk) in self.basis.iter().zip(&grads).zip(sigma.iter_mut()).zip(w) {
+            *s = g.0 * e_dot[m.i as usize] + g.1 * e_dot[m.j as usize];
+            w_sigma += wk * *s;
+            sigma_sq += *s * *s;
         }
         let hjb_residual = state_cost + w_sigma + input_cost;
 
         if learn {
             let norm = sigma_sq + 1.0;
             let gain = self.alpha_1 * hjb_residual / (norm * norm);
-            for (k, m) in self.basis.iter().enumerate() {
-                let mut d = -gain * sigma[k];
-                if pi {
-                    let ((i, gi), (j, gj)) = m.gradient(e);
-                    d += 0.5 * self.alpha_2 * (gi * xi_grad_j[i] + gj * xi_grad_j[j]);
+            let stab = if pi { 0.5 * self.alpha_2 } else { 0.0 };
+            for ((((m, g), s), wk), d) in self
+                .basis
+                .iter()
+                .zip(&grads)
+                .zip(&sigma)
+                .zip(w)
+                .zip(w_dot.iter_mut())
+            {
+                let mut v = -gain * s
+                    + stab * (g.0 * xi_grad_j[m.i as usize] + g.1 * xi_grad_j[m.j as usize]);
+                if self
+                    .weight_floor
+                    .is_some_and(|floor| *wk <= floor && v < 0.0)
+                {
+                    v = 0.0;
                 }
-                if let Some(floor) = self.weight_floor {
-                    if w[k] <= floor && d < 0.0 {
-                        d = 0.0;
-                    }
-                }
-                w_dot[k] = d;
+                *d = v;
             }
         } else {
             w_dot.iter_mut().for_each(|d| *d = 0.0);

@@ -66,6 +66,9 @@ pub struct ControlInput<'a> {
     pub reference: &'a ReferenceSample,
     /// The motors.
     pub actuator: Actuator<'a>,
+    /// Whether the telemetry (HJB residuals, ...) is wanted from this evaluation; intermediate RK4
+    /// stages skip what only the telemetry needs.
+    pub telemetry: bool,
 }
 
 /// What a controller publishes besides its command (read by the recorder, never by the plant).
@@ -119,7 +122,7 @@ pub trait Controller {
     fn evaluate(&self, input: &ControlInput<'_>, state: &ControllerState, out: &mut ControlOutput);
     /// Whether the controller state holds values that must stay bounded (checked by the simulation).
     fn state_is_bounded(&self, state: &ControllerState, limit: f64) -> bool {
-        state.iter().all(|v| v.is_finite() && v.abs() < limit)
+        state.iter().all(|v| v.abs() < limit)
     }
 }
 

@@ -59,10 +59,26 @@ impl PlantState {
 }
 
 /// Memo of the time-only signals for the two most recent instants (RK4 visits each twice).
-#[derive(Clone, Copy, Debug, Default)]
+#[derive(Clone, Copy, Debug)]
 struct ExogenousMemo {
     slots: [(u64, ReferenceSample, Vector3<f64>, Vector3<f64>); 2],
     next: usize,
+}
+
+impl Default for ExogenousMemo {
+    fn default() -> Self {
+        // No time has these bits (a NaN pattern), so empty slots never match.
+        let empty = (
+            u64::MAX,
+            ReferenceSample::default(),
+            Vector3::zeros(),
+            Vector3::zeros(),
+        );
+        Self {
+            slots: [empty; 2],
+            next: 0,
+        }
+    }
 }
 
 /// A running closed-loop simulation.
@@ -153,8 +169,8 @@ impl Simulation {
             recording: Recording::default(),
             latest: Sample::default(),
             metrics: MetricsAccumulator::new(
-                scenario.run.steady_window_start,
-                scenario.run.estimation_window_start,
+                scenario.run.steady_start(),
+                scenario.run.estimation_start(),
             ),
             riccati_w_c1: position_riccati_weights(
                 &scenario.vehicle,
@@ -166,7 +182,7 @@ impl Simulation {
         };
         // With the motor lag the motors start at the first command, clamped.
         if scenario.vehicle.motor_bandwidth.is_some() {
-            sim.evaluate_at(0.0, &plant, &ctrl, None);
+            sim.evaluate_at(0.0, &plant, &ctrl, None, false);
             let (clamped, _) = crate::model::saturate_pwm(&sim.out.pwm_cmd);
             sim.plant.motors = clamped;
         }
@@ -318,6 +334,7 @@ impl Simulation {
         x: &PlantState,
         xc: &ControllerState,
         held: Option<&Vector4<f64>>,
+        telemetry: bool,
     ) -> (PlantState, Vector3<f64>, Vector3<f64>, ReferenceSample) {
         let (r, d_p, d_a) = self.exogenous(t);
         let actuator = Actuator {
@@ -331,6 +348,7 @@ impl Simulation {
                     state: &x.body,
                     reference: &r,
                     actuator,
+                    telemetry,
                 };
                 self.controller.evaluate(&input, xc, &mut self.out);
             }
@@ -419,12 +437,14 @@ impl Simulation {
         let x = self.plant;
         let xc = self.ctrl;
 
-        let sampled = self.hold_every.map(|every| self.steps % every == 0);
+        let sampled = self
+            .hold_every
+            .map(|every| self.steps.is_multiple_of(every));
         let (held, ctrl_next) = match sampled {
             None => (None, None),
             Some(true) => {
                 // Sample the controller now; its states advance by Euler over the hold period.
-                self.evaluate_at(t, &x, &xc, None);
+                self.evaluate_at(t, &x, &xc, None, true);
                 self.held_pwm = self.out.pwm_cmd;
                 let period = h * self.hold_every.unwrap_or(1) as f64;
                 (Some(self.held_pwm), Some(xc + self.out.state_dot * period))
@@ -433,7 +453,7 @@ impl Simulation {
         };
 
         // Stage 1 (also the sample of this instant).
-        let (k1, d_p, d_a, r) = self.evaluate_at(t, &x, &xc, held.as_ref());
+        let (k1, d_p, d_a, r) = self.evaluate_at(t, &x, &xc, held.as_ref(), true);
         let c1 = self.out.state_dot;
         if sampled != Some(false) || held.is_none() {
             self.latest = self.sample_now(&x, &d_p, &d_a, &r);
@@ -449,7 +469,7 @@ impl Simulation {
             self.latest.body_rates_ref = keep.body_rates_ref;
         }
         self.metrics.add(&self.latest);
-        if self.steps % self.record_every == 0 {
+        if self.steps.is_multiple_of(self.record_every) {
             self.recording.samples.push(self.latest);
         }
 
@@ -459,7 +479,7 @@ impl Simulation {
         } else {
             xc + c1 * (0.5 * h)
         };
-        let (k2, ..) = self.evaluate_at(t + 0.5 * h, &x2, &xc2, held.as_ref());
+        let (k2, ..) = self.evaluate_at(t + 0.5 * h, &x2, &xc2, held.as_ref(), false);
         let c2 = self.out.state_dot;
         let x3 = x.add_scaled(0.5 * h, &k2);
         let xc3 = if held.is_some() {
@@ -467,11 +487,11 @@ impl Simulation {
         } else {
             xc + c2 * (0.5 * h)
         };
-        let (k3, ..) = self.evaluate_at(t + 0.5 * h, &x3, &xc3, held.as_ref());
+        let (k3, ..) = self.evaluate_at(t + 0.5 * h, &x3, &xc3, held.as_ref(), false);
         let c3 = self.out.state_dot;
         let x4 = x.add_scaled(h, &k3);
         let xc4 = if held.is_some() { xc } else { xc + c3 * h };
-        let (k4, ..) = self.evaluate_at(t + h, &x4, &xc4, held.as_ref());
+        let (k4, ..) = self.evaluate_at(t + h, &x4, &xc4, held.as_ref(), false);
         let c4 = self.out.state_dot;
 
         let sixth = h / 6.0;
@@ -543,6 +563,9 @@ impl Simulation {
                 state: state(),
             })
         };
+        if !self.ctrl.iter().all(|v| v.is_finite()) {
+            return fail("controller state is not finite".into());
+        }
         let all = [b.position, b.velocity, b.attitude, b.body_rates];
         if all.iter().any(|v| v.iter().any(|x| !x.is_finite())) {
             return fail("state is not finite".into());

@@ -5,3 +5,7 @@
 //! scenario -> simulation (model, reference, disturbance, control) -> telemetry -> views.
 
 pub mod telemetry;
+#[cfg(feature = "gui")]
+pub mod plots;
+#[cfg(feature = "gui")]
+pub mod render;

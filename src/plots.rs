@@ -1,0 +1,432 @@
+//! Plot views of a [`Recording`] with egui_plot: critic weights, disturbances and their
+//! estimates, states and references, tracking errors, PWM, HJB residuals.
+//!
+//! Every `*_plot_ui` function takes only telemetry and [`PlotOptions`]. Each line is decimated
+//! (min/max per bucket, so peaks survive) to at most [`PlotOptions::max_points`] points whatever
+//! the run length. Line styles: measured/true signals solid, references and estimates dotted,
+//! the ghost run and Riccati targets dashed.
+
+use eframe::egui::{self, Color32, RichText};
+use egui_plot::{HLine, Legend, Line, LineStyle, Plot, PlotUi, VLine};
+
+use crate::telemetry::{Recording, Sample};
+
+/// How the plots are drawn.
+#[derive(Clone, Debug)]
+pub struct PlotOptions<'a> {
+    /// Riccati-optimal position critic weights W_c1*, drawn as dashed horizontal targets.
+    pub w_c1_optimal: Option<[f64; 9]>,
+    /// Which attitude critic weights W_c2 to draw (indices past the end are ignored).
+    pub w_c2_indices: Vec<usize>,
+    /// A second run drawn dashed.
+    pub ghost: Option<&'a Recording>,
+    /// Time cursor (vertical line), s.
+    pub cursor_t: Option<f64>,
+    /// Show only the last this many seconds (ending at the cursor when set, else at the last
+    /// sample); `None`: the whole run.
+    pub window_s: Option<f64>,
+    /// Most points per line.
+    pub max_points: usize,
+    /// Height of each plot, points.
+    pub height: f32,
+    /// Link the time axes of all plots with this group id.
+    pub link_group: Option<egui::Id>,
+}
+
+impl Default for PlotOptions<'_> {
+    fn default() -> Self {
+        Self {
+            w_c1_optimal: None,
+            w_c2_indices: (0..6).collect(),
+            ghost: None,
+            cursor_t: None,
+            window_s: None,
+            max_points: 2000,
+            height: 200.0,
+            link_group: None,
+        }
+    }
+}
+
+/// Distinct line colours (Tableau 10).
+pub const PALETTE: [Color32; 10] = [
+    Color32::from_rgb(31, 119, 180),
+    Color32::from_rgb(255, 127, 14),
+    Color32::from_rgb(44, 160, 44),
+    Color32::from_rgb(214, 39, 40),
+    Color32::from_rgb(148, 103, 189),
+    Color32::from_rgb(140, 86, 75),
+    Color32::from_rgb(227, 119, 194),
+    Color32::from_rgb(127, 127, 127),
+    Color32::from_rgb(188, 189, 34),
+    Color32::from_rgb(23, 190, 207),
+];
+
+fn color(k: usize) -> Color32 {
+    PALETTE[k % PALETTE.len()]
+}
+
+/// The time interval shown, s.
+pub fn time_window(rec: &Recording, opts: &PlotOptions<'_>) -> Option<(f64, f64)> {
+    let first = rec.samples.first()?.t;
+    let last = rec.last()?.t;
+    let end = match (opts.window_s, opts.cursor_t) {
+        (Some(_), Some(c)) if c.is_finite() => c.min(last),
+        _ => last,
+    };
+    let start = match opts.window_s {
+        Some(w) if w.is_finite() && w > 0.0 => (end - w).max(first),
+        _ => first,
+    };
+    Some((start, end))
+}
+
+fn index_range(rec: &Recording, window: (f64, f64)) -> std::ops::Range<usize> {
+    let a = rec.samples.partition_point(|s| s.t < window.0);
+    let b = rec.samples.partition_point(|s| s.t <= window.1);
+    a..b.max(a)
+}
+
+/// `(t, f(sample))` over `range`, thinned to at most `max_points` by keeping the minimum and
+/// maximum of each bucket in time order. Non-finite values are left out.
+pub fn decimated_series(
+    rec: &Recording,
+    range: std::ops::Range<usize>,
+    max_points: usize,
+    f: impl Fn(&Sample) -> f64,
+) -> Vec<[f64; 2]> {
+    let samples = rec.samples.get(range).unwrap_or(&[]);
+    let point = |s: &Sample| [s.t, f(s)];
+    let max_points = max_points.max(4);
+    if samples.len() <= max_points {
+        return samples.iter().map(point).filter(|p| p[1].is_finite()).collect();
+    }
+    let buckets = max_points / 2;
+    let size = samples.len().div_ceil(buckets);
+    let mut out = Vec::with_capacity(max_points);
+    for chunk in samples.chunks(size) {
+        let mut lo: Option<(usize, f64)> = None;
+        let mut hi: Option<(usize, f64)> = None;
+        for (i, s) in chunk.iter().enumerate() {
+            let v = f(s);
+            if !v.is_finite() {
+                continue;
+            }
+            if lo.is_none_or(|(_, m)| v < m) {
+                lo = Some((i, v));
+            }
+            if hi.is_none_or(|(_, m)| v > m) {
+                hi = Some((i, v));
+            }
+        }
+        match (lo, hi) {
+            (Some((i, a)), Some((j, b))) if i == j => out.push([chunk[i].t, a.max(b)]),
+            (Some((i, a)), Some((j, b))) => {
+                let (first, second) = if i < j { ((i, a), (j, b)) } else { ((j, b), (i, a)) };
+                out.push([chunk[first.0].t, first.1]);
+                out.push([chunk[second.0].t, second.1]);
+            }
+            _ => {}
+        }
+    }
+    out
+}
+
+/// One signal of a plot.
+struct Signal<'f> {
+    name: String,
+    color: Color32,
+    style: LineStyle,
+    /// Whether the ghost run draws this signal too.
+    ghosted: bool,
+    get: Box<dyn Fn(&Sample) -> f64 + 'f>,
+}
+
+fn solid<'f>(name: impl Into<String>, k: usize, get: impl Fn(&Sample) -> f64 + 'f) -> Signal<'f> {
+    Signal {
+        name: name.into(),
+        color: color(k),
+        style: LineStyle::Solid,
+        ghosted: true,
+        get: Box::new(get),
+    }
+}
+
+fn dotted<'f>(name: impl Into<String>, k: usize, get: impl Fn(&Sample) -> f64 + 'f) -> Signal<'f> {
+    Signal {
+        name: name.into(),
+        color: color(k),
+        style: LineStyle::Dotted { spacing: 5.0 },
+        ghosted: false,
+        get: Box::new(get),
+    }
+}
+
+fn plot_signals(
+    ui: &mut egui::Ui,
+    id: &str,
+    title: &str,
+    y_label: &str,
+    rec: &Recording,
+    opts: &PlotOptions<'_>,
+    signals: Vec<Signal<'_>>,
+    extra: impl FnOnce(&mut PlotUi<'_>),
+) {
+    ui.label(RichText::new(title).strong());
+    let window = time_window(rec, opts);
+    let mut plot = Plot::new(id)
+        .height(opts.height)
+        .legend(Legend::default())
+        .x_axis_label("t [s]")
+        .y_axis_label(y_label);
+    if let Some(group) = opts.link_group {
+        plot = plot.link_axis(group, [true, false]).link_cursor(group, [true, false]);
+    }
+    if let Some((a, b)) = window {
+        plot = plot.include_x(a).include_x(b);
+    }
+    let range = window.map(|w| index_range(rec, w)).unwrap_or(0..0);
+    let ghost_range = match (opts.ghost, window) {
+        (Some(g), Some(w)) => Some((g, index_range(g, w))),
+        _ => None,
+    };
+    let max = opts.max_points;
+    plot.show(ui, |plot_ui| {
+        for s in &signals {
+            let points = decimated_series(rec, range.clone(), max, &s.get);
+            plot_ui.line(Line::new(s.name.clone(), points).color(s.color).style(s.style));
+            if let (true, Some((g, r))) = (s.ghosted, &ghost_range) {
+                let points = decimated_series(g, r.clone(), max, &s.get);
+                plot_ui.line(
+                    Line::new(format!("{} (ghost)", s.name), points)
+                        .color(s.color.gamma_multiply(0.7))
+                        .style(LineStyle::dashed_loose()),
+                );
+            }
+        }
+        extra(plot_ui);
+        if let Some(t) = opts.cursor_t.filter(|t| t.is_finite()) {
+            plot_ui.vline(
+                VLine::new("cursor", t)
+                    .color(Color32::from_gray(200))
+                    .width(1.0),
+            );
+        }
+    });
+}
+
+/// W_c1, all nine position critic weights, with the Riccati-optimal targets dashed.
+pub fn position_critic_weights_plot_ui(ui: &mut egui::Ui, rec: &Recording, opts: &PlotOptions<'_>) {
+    let signals = (0..9)
+        .map(|k| solid(format!("W_c1[{k}]"), k, move |s: &Sample| s.w_c1[k]))
+        .collect();
+    let targets = opts.w_c1_optimal;
+    plot_signals(
+        ui,
+        "w_c1",
+        "Position critic weights W_c1",
+        "weight [-]",
+        rec,
+        opts,
+        signals,
+        |plot_ui| {
+            if let Some(w) = targets {
+                for (k, v) in w.iter().enumerate().filter(|(_, v)| v.is_finite()) {
+                    plot_ui.hline(
+                        HLine::new(format!("W_c1*[{k}] (Riccati)"), *v)
+                            .color(color(k))
+                            .style(LineStyle::dashed_dense())
+                            .width(1.0),
+                    );
+                }
+            }
+        },
+    );
+}
+
+/// W_c2, the selected attitude critic weights ([`PlotOptions::w_c2_indices`]).
+pub fn attitude_critic_weights_plot_ui(ui: &mut egui::Ui, rec: &Recording, opts: &PlotOptions<'_>) {
+    let len = rec.samples.first().map_or(0, |s| s.w_c2.len());
+    let signals = opts
+        .w_c2_indices
+        .iter()
+        .copied()
+        .filter(|&k| k < len)
+        .enumerate()
+        .map(|(c, k)| {
+            solid(format!("W_c2[{k}]"), c, move |s: &Sample| {
+                s.w_c2.get(k).copied().unwrap_or(f64::NAN)
+            })
+        })
+        .collect();
+    plot_signals(
+        ui,
+        "w_c2",
+        "Attitude critic weights W_c2",
+        "weight [-]",
+        rec,
+        opts,
+        signals,
+        |_| {},
+    );
+}
+
+const XYZ: [&str; 3] = ["x", "y", "z"];
+
+/// Disturbance force d_p and its observer estimate (eq. 70).
+pub fn disturbance_force_plot_ui(ui: &mut egui::Ui, rec: &Recording, opts: &PlotOptions<'_>) {
+    let mut signals = Vec::new();
+    for k in 0..3 {
+        signals.push(solid(format!("d_p,{}", XYZ[k]), k, move |s: &Sample| s.d_p[k]));
+        signals.push(dotted(format!("d̂_p,{} (estimate)", XYZ[k]), k, move |s: &Sample| s.d_p_hat[k]));
+    }
+    plot_signals(ui, "d_p", "Disturbance force d_p vs estimate", "force [N]", rec, opts, signals, |_| {});
+}
+
+/// Disturbance torque d_a and its observer estimate (eq. 83).
+pub fn disturbance_torque_plot_ui(ui: &mut egui::Ui, rec: &Recording, opts: &PlotOptions<'_>) {
+    let mut signals = Vec::new();
+    for k in 0..3 {
+        signals.push(solid(format!("d_a,{}", XYZ[k]), k, move |s: &Sample| s.d_a[k]));
+        signals.push(dotted(format!("d̂_a,{} (estimate)", XYZ[k]), k, move |s: &Sample| s.d_a_hat[k]));
+    }
+    plot_signals(ui, "d_a", "Disturbance torque d_a vs estimate", "torque [N·m]", rec, opts, signals, |_| {});
+}
+
+/// Position P and reference P_d.
+pub fn position_plot_ui(ui: &mut egui::Ui, rec: &Recording, opts: &PlotOptions<'_>) {
+    let mut signals = Vec::new();
+    for k in 0..3 {
+        signals.push(solid(XYZ[k], k, move |s: &Sample| s.position[k]));
+        signals.push(dotted(format!("{}_d", XYZ[k]), k, move |s: &Sample| s.position_ref[k]));
+    }
+    plot_signals(ui, "position", "Position P vs reference P_d", "position [m]", rec, opts, signals, |_| {});
+}
+
+/// Euler angles Theta and references Theta_d, in degrees.
+pub fn attitude_plot_ui(ui: &mut egui::Ui, rec: &Recording, opts: &PlotOptions<'_>) {
+    const NAMES: [&str; 3] = ["φ", "θ", "ψ"];
+    let mut signals = Vec::new();
+    for k in 0..3 {
+        signals.push(solid(NAMES[k], k, move |s: &Sample| s.attitude[k].to_degrees()));
+        signals.push(dotted(format!("{}_d", NAMES[k]), k, move |s: &Sample| {
+            s.attitude_ref[k].to_degrees()
+        }));
+    }
+    plot_signals(ui, "attitude", "Attitude Θ vs reference Θ_d", "angle [deg]", rec, opts, signals, |_| {});
+}
+
+/// Position-subsystem tracking error e_1 (eq. 73): position [m] and velocity [m/s] parts.
+pub fn position_error_plot_ui(ui: &mut egui::Ui, rec: &Recording, opts: &PlotOptions<'_>) {
+    const NAMES: [&str; 6] = ["e_x", "e_y", "e_z", "e_vx", "e_vy", "e_vz"];
+    let signals = (0..6)
+        .map(|k| solid(NAMES[k], k, move |s: &Sample| s.e1[k]))
+        .collect();
+    plot_signals(
+        ui,
+        "e1",
+        "Position tracking error e_1",
+        "error [m], [m/s]",
+        rec,
+        opts,
+        signals,
+        |_| {},
+    );
+}
+
+/// Attitude-subsystem tracking error e_2 (eq. 87): angles [rad] and rates [rad/s].
+pub fn attitude_error_plot_ui(ui: &mut egui::Ui, rec: &Recording, opts: &PlotOptions<'_>) {
+    const NAMES: [&str; 6] = ["e_φ", "e_θ", "e_ψ", "e_p", "e_q", "e_r"];
+    let signals = (0..6)
+        .map(|k| solid(NAMES[k], k, move |s: &Sample| s.e2[k]))
+        .collect();
+    plot_signals(
+        ui,
+        "e2",
+        "Attitude tracking error e_2",
+        "error [rad], [rad/s]",
+        rec,
+        opts,
+        signals,
+        |_| {},
+    );
+}
+
+/// PWM the four motors receive.
+pub fn pwm_plot_ui(ui: &mut egui::Ui, rec: &Recording, opts: &PlotOptions<'_>) {
+    let signals = (0..4)
+        .map(|k| solid(format!("u{}", k + 1), k, move |s: &Sample| s.pwm[k]))
+        .collect();
+    plot_signals(ui, "pwm", "Motor PWM", "duty [-]", rec, opts, signals, |_| {});
+}
+
+/// HJB residuals e_c (eq. 43) of the position and attitude critics.
+pub fn hjb_residual_plot_ui(ui: &mut egui::Ui, rec: &Recording, opts: &PlotOptions<'_>) {
+    let signals = vec![
+        solid("e_c position", 0, |s: &Sample| s.hjb_residual[0]),
+        solid("e_c attitude", 1, |s: &Sample| s.hjb_residual[1]),
+    ];
+    plot_signals(ui, "hjb", "HJB residual e_c", "residual [-]", rec, opts, signals, |_| {});
+}
+
+/// Every plot, two per row.
+pub fn all_plots_ui(ui: &mut egui::Ui, rec: &Recording, opts: &PlotOptions<'_>) {
+    type PlotFn = fn(&mut egui::Ui, &Recording, &PlotOptions<'_>);
+    const ROWS: [[PlotFn; 2]; 5] = [
+        [position_plot_ui, attitude_plot_ui],
+        [position_error_plot_ui, attitude_error_plot_ui],
+        [disturbance_force_plot_ui, disturbance_torque_plot_ui],
+        [position_critic_weights_plot_ui, attitude_critic_weights_plot_ui],
+        [pwm_plot_ui, hjb_residual_plot_ui],
+    ];
+    for row in ROWS {
+        ui.columns(2, |cols| {
+            for (col, f) in cols.iter_mut().zip(row) {
+                f(col, rec, opts);
+            }
+        });
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn rec(n: usize) -> Recording {
+        Recording {
+            samples: (0..n)
+                .map(|i| Sample {
+                    t: i as f64 * 0.001,
+                    position: [((i % 100) as f64).sin(), 0.0, 0.0],
+                    ..Default::default()
+                })
+                .collect(),
+        }
+    }
+
+    #[test]
+    fn decimation_is_bounded_and_keeps_extremes() {
+        let r = rec(1_000_000);
+        let pts = decimated_series(&r, 0..r.len(), 2000, |s| s.position[0]);
+        assert!(pts.len() <= 2000, "{}", pts.len());
+        let max = pts.iter().map(|p| p[1]).fold(f64::MIN, f64::max);
+        let true_max = r.samples.iter().map(|s| s.position[0]).fold(f64::MIN, f64::max);
+        assert_eq!(max, true_max);
+        assert!(pts.windows(2).all(|w| w[0][0] <= w[1][0]));
+    }
+
+    #[test]
+    fn window_ends_at_cursor() {
+        let r = rec(10_001);
+        let opts = PlotOptions {
+            window_s: Some(2.0),
+            cursor_t: Some(5.0),
+            ..Default::default()
+        };
+        let (a, b) = time_window(&r, &opts).expect("non-empty");
+        assert!((a - 3.0).abs() < 1e-9 && (b - 5.0).abs() < 1e-9);
+        let range = index_range(&r, (a, b));
+        assert_eq!(range, 3000..5001);
+        assert_eq!(time_window(&Recording::default(), &opts), None);
+    }
+}

@@ -1,0 +1,37 @@
+//! The 3D view: a wgpu scene renderer of paths, vehicle and disturbance in the world frame
+//! (the paper's inertial frame: z up, metres), usable offscreen, on a window surface, or inside
+//! egui through a paint callback.
+//!
+//! Rotor layout (eq. 11, paper Fig. 1), seen from above, body x to the right:
+//!
+//! ```text
+//!              2 (+y, CCW)
+//!              |
+//!  3 (-x, CW) -+- 1 (+x, CW)     tau_x = K_t l (u2 - u4)
+//!              |                 tau_y = K_t l (u1 - u3)
+//!              4 (-y, CCW)
+//! ```
+//!
+//! Layers: [`SceneFrame`] (plain data) -> [`geometry`] (CPU tessellation) -> [`SceneRenderer`]
+//! (GPU) -> [`offscreen`] / [`callback`] / [`egui_offscreen`] (where it is drawn).
+
+pub mod callback;
+pub mod camera;
+pub mod egui_offscreen;
+pub mod geometry;
+pub mod offscreen;
+pub mod renderer;
+pub mod scene;
+
+pub use callback::{EguiPassFormat, SceneCallback, SceneCallbackResources, scene_ui};
+pub use camera::{Bounds3, OrbitCamera};
+pub use egui_offscreen::{EguiOffscreen, render_egui_to_image};
+pub use offscreen::{
+    EXIT_NO_ADAPTER, GpuContext, OFFSCREEN_FORMAT, OffscreenScene, RenderError, RgbaImage,
+    read_png, render_scene, supported_sample_count, write_png,
+};
+pub use renderer::{DEPTH_FORMAT, SceneRenderer, SceneTarget};
+pub use scene::{
+    Ghost, MAX_PATH_POINTS, Marker, SceneFrame, SceneStyle, VehiclePose, error_colormap,
+    pwm_colormap,
+};

@@ -1,0 +1,311 @@
+//! Headless rendering: a [`GpuContext`] without a window, scene frames to [`RgbaImage`]s, PNGs.
+
+use eframe::wgpu;
+use std::path::Path;
+
+use super::camera::OrbitCamera;
+use super::renderer::{SceneRenderer, SceneTarget};
+use super::scene::SceneFrame;
+
+/// Process exit code for "no graphics adapter" (for the CLI).
+pub const EXIT_NO_ADAPTER: i32 = 3;
+
+/// Colour format of offscreen images (gamma-space RGBA, 8 bits per channel).
+pub const OFFSCREEN_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
+
+/// What can go wrong while rendering headless.
+#[derive(Debug, thiserror::Error)]
+pub enum RenderError {
+    /// No adapter for the requested backends.
+    #[error(
+        "no graphics adapter found (backends {backends}): {reason}. Install a Vulkan driver, \
+         for example the software renderer: `apt-get install mesa-vulkan-drivers libvulkan1`, \
+         or choose another backend with WGPU_BACKEND (vulkan, gl)"
+    )]
+    NoAdapter {
+        /// The backends that were tried.
+        backends: String,
+        /// What wgpu said.
+        reason: String,
+    },
+    /// The adapter refused to create a device.
+    #[error("could not create a graphics device: {0}")]
+    Device(String),
+    /// Reading a rendered image back failed.
+    #[error("could not read the rendered image back: {0}")]
+    Readback(String),
+    /// The requested image size is unusable.
+    #[error("invalid image size {0}x{1}")]
+    Size(u32, u32),
+    /// Writing a PNG failed.
+    #[error("PNG {path}: {reason}")]
+    Png {
+        /// The file.
+        path: String,
+        /// Why.
+        reason: String,
+    },
+}
+
+/// An 8-bit RGBA image, rows top to bottom, no padding.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct RgbaImage {
+    /// Width, pixels.
+    pub width: u32,
+    /// Height, pixels.
+    pub height: u32,
+    /// `width * height * 4` bytes.
+    pub pixels: Vec<u8>,
+}
+
+impl RgbaImage {
+    /// The pixel at (`x`, `y`) from the top-left corner, or `None` outside.
+    pub fn pixel(&self, x: u32, y: u32) -> Option<[u8; 4]> {
+        if x >= self.width || y >= self.height {
+            return None;
+        }
+        let i = ((y * self.width + x) * 4) as usize;
+        let p = self.pixels.get(i..i + 4)?;
+        Some([p[0], p[1], p[2], p[3]])
+    }
+}
+
+/// A wgpu instance, adapter, device and queue with no window.
+pub struct GpuContext {
+    /// The instance.
+    pub instance: wgpu::Instance,
+    /// The adapter (lavapipe on a machine without GPU).
+    pub adapter: wgpu::Adapter,
+    /// The device.
+    pub device: wgpu::Device,
+    /// Its queue.
+    pub queue: wgpu::Queue,
+}
+
+/// The largest of 4 and 1 that `format` and the depth format both support for MSAA on `adapter`.
+pub fn supported_sample_count(adapter: &wgpu::Adapter, format: wgpu::TextureFormat) -> u32 {
+    let ok = |f: wgpu::TextureFormat| {
+        let features = adapter.get_texture_format_features(f);
+        features.flags.sample_count_supported(4)
+            && features
+                .allowed_usages
+                .contains(wgpu::TextureUsages::RENDER_ATTACHMENT)
+    };
+    if ok(format) && ok(super::renderer::DEPTH_FORMAT) {
+        4
+    } else {
+        1
+    }
+}
+
+impl GpuContext {
+    /// A context on the backends named by `WGPU_BACKEND` (all backends when unset).
+    pub fn new() -> Result<Self, RenderError> {
+        Self::with_backends(wgpu::Backends::from_env().unwrap_or_default())
+    }
+
+    /// A context on exactly `backends`.
+    pub fn with_backends(backends: wgpu::Backends) -> Result<Self, RenderError> {
+        let mut desc = wgpu::InstanceDescriptor::new_without_display_handle_from_env();
+        desc.backends = backends;
+        let instance = wgpu::Instance::new(desc);
+        let adapter = pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions {
+            power_preference: wgpu::PowerPreference::from_env().unwrap_or_default(),
+            force_fallback_adapter: false,
+            compatible_surface: None,
+            ..Default::default()
+        }))
+        .map_err(|e| RenderError::NoAdapter {
+            backends: format!("{backends:?}"),
+            reason: e.to_string(),
+        })?;
+        let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
+            label: Some("quadsim offscreen"),
+            required_limits: wgpu::Limits::downlevel_webgl2_defaults().using_resolution(adapter.limits()),
+            ..Default::default()
+        }))
+        .map_err(|e| RenderError::Device(e.to_string()))?;
+        Ok(Self {
+            instance,
+            adapter,
+            device,
+            queue,
+        })
+    }
+
+    /// One line naming the adapter and backend.
+    pub fn adapter_summary(&self) -> String {
+        let info = self.adapter.get_info();
+        format!("{} ({:?}, {:?})", info.name, info.backend, info.device_type)
+    }
+
+    /// MSAA sample count used for offscreen scene renders (4 where supported, else 1).
+    pub fn sample_count(&self) -> u32 {
+        supported_sample_count(&self.adapter, OFFSCREEN_FORMAT)
+    }
+
+    /// Copies a single-sample [`OFFSCREEN_FORMAT`] texture back to the CPU (rows padded to
+    /// wgpu's copy alignment on the GPU, unpadded in the result).
+    pub fn read_texture(&self, texture: &wgpu::Texture) -> Result<RgbaImage, RenderError> {
+        let (width, height) = (texture.width(), texture.height());
+        let unpadded = width * 4;
+        let align = wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
+        let padded = unpadded.div_ceil(align) * align;
+        let buffer = self.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("readback"),
+            size: u64::from(padded) * u64::from(height),
+            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let mut encoder = self
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("readback") });
+        encoder.copy_texture_to_buffer(
+            texture.as_image_copy(),
+            wgpu::TexelCopyBufferInfo {
+                buffer: &buffer,
+                layout: wgpu::TexelCopyBufferLayout {
+                    offset: 0,
+                    bytes_per_row: Some(padded),
+                    rows_per_image: None,
+                },
+            },
+            texture.size(),
+        );
+        self.queue.submit([encoder.finish()]);
+        let slice = buffer.slice(..);
+        let (tx, rx) = std::sync::mpsc::channel();
+        slice.map_async(wgpu::MapMode::Read, move |r| {
+            // The receiver lives until recv below returns.
+            let _ = tx.send(r);
+        });
+        self.device
+            .poll(wgpu::PollType::wait_indefinitely())
+            .map_err(|e| RenderError::Readback(e.to_string()))?;
+        rx.recv()
+            .map_err(|e| RenderError::Readback(e.to_string()))?
+            .map_err(|e| RenderError::Readback(e.to_string()))?;
+        let mut pixels = Vec::with_capacity((unpadded * height) as usize);
+        {
+            let view = slice
+                .get_mapped_range()
+                .map_err(|e| RenderError::Readback(e.to_string()))?;
+            for row in view.chunks(padded as usize) {
+                pixels.extend_from_slice(&row[..unpadded as usize]);
+            }
+        }
+        buffer.unmap();
+        Ok(RgbaImage {
+            width,
+            height,
+            pixels,
+        })
+    }
+}
+
+/// A [`SceneRenderer`] with its own offscreen target, reused across frames (what a figure
+/// exporter or benchmark keeps).
+pub struct OffscreenScene {
+    renderer: SceneRenderer,
+    target: SceneTarget,
+}
+
+impl OffscreenScene {
+    /// Pipelines for [`OFFSCREEN_FORMAT`] at the context's MSAA sample count.
+    pub fn new(gpu: &GpuContext) -> Self {
+        let samples = gpu.sample_count();
+        Self {
+            renderer: SceneRenderer::new(&gpu.device, OFFSCREEN_FORMAT, samples),
+            target: SceneTarget::new(&gpu.device, OFFSCREEN_FORMAT, samples, [1, 1]),
+        }
+    }
+
+    /// MSAA sample count in use.
+    pub fn sample_count(&self) -> u32 {
+        self.renderer.sample_count()
+    }
+
+    /// Renders `frame` through `camera` into a `width` x `height` image.
+    pub fn render(
+        &mut self,
+        gpu: &GpuContext,
+        frame: &SceneFrame,
+        camera: &OrbitCamera,
+        width: u32,
+        height: u32,
+    ) -> Result<RgbaImage, RenderError> {
+        let max = gpu.device.limits().max_texture_dimension_2d;
+        if width == 0 || height == 0 || width > max || height > max {
+            return Err(RenderError::Size(width, height));
+        }
+        self.target.resize(&gpu.device, [width, height]);
+        self.renderer
+            .prepare(&gpu.device, &gpu.queue, frame, camera, [width, height]);
+        let mut encoder = gpu
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("scene") });
+        self.target.encode(&mut encoder, &self.renderer);
+        gpu.queue.submit([encoder.finish()]);
+        gpu.read_texture(&self.target.color)
+    }
+}
+
+/// Renders one frame offscreen (creates the pipelines; keep an [`OffscreenScene`] for many).
+pub fn render_scene(
+    gpu: &GpuContext,
+    frame: &SceneFrame,
+    camera: &OrbitCamera,
+    width: u32,
+    height: u32,
+) -> Result<RgbaImage, RenderError> {
+    OffscreenScene::new(gpu).render(gpu, frame, camera, width, height)
+}
+
+/// Writes `image` as an 8-bit RGBA PNG.
+pub fn write_png(path: impl AsRef<Path>, image: &RgbaImage) -> Result<(), RenderError> {
+    let path = path.as_ref();
+    let err = |reason: String| RenderError::Png {
+        path: path.display().to_string(),
+        reason,
+    };
+    let file = std::fs::File::create(path).map_err(|e| err(e.to_string()))?;
+    let mut encoder = png::Encoder::new(std::io::BufWriter::new(file), image.width, image.height);
+    encoder.set_color(png::ColorType::Rgba);
+    encoder.set_depth(png::BitDepth::Eight);
+    let mut writer = encoder.write_header().map_err(|e| err(e.to_string()))?;
+    writer
+        .write_image_data(&image.pixels)
+        .map_err(|e| err(e.to_string()))?;
+    writer.finish().map_err(|e| err(e.to_string()))
+}
+
+/// Reads an 8-bit RGB or RGBA PNG (used by golden-image tests).
+pub fn read_png(path: impl AsRef<Path>) -> Result<RgbaImage, RenderError> {
+    let path = path.as_ref();
+    let err = |reason: String| RenderError::Png {
+        path: path.display().to_string(),
+        reason,
+    };
+    let file = std::fs::File::open(path).map_err(|e| err(e.to_string()))?;
+    let decoder = png::Decoder::new(std::io::BufReader::new(file));
+    let mut reader = decoder.read_info().map_err(|e| err(e.to_string()))?;
+    let size = reader
+        .output_buffer_size()
+        .ok_or_else(|| err("image too large".into()))?;
+    let mut buf = vec![0; size];
+    let info = reader.next_frame(&mut buf).map_err(|e| err(e.to_string()))?;
+    let data = &buf[..info.buffer_size()];
+    let pixels = match (info.color_type, info.bit_depth) {
+        (png::ColorType::Rgba, png::BitDepth::Eight) => data.to_vec(),
+        (png::ColorType::Rgb, png::BitDepth::Eight) => data
+            .chunks(3)
+            .flat_map(|c| [c[0], c[1], c[2], 255])
+            .collect(),
+        other => return Err(err(format!("unsupported PNG format {other:?}"))),
+    };
+    Ok(RgbaImage {
+        width: info.width,
+        height: info.height,
+        pixels,
+    })
+}

@@ -1,0 +1,278 @@
+//! GPU tests of the 3D renderer and the headless egui renderer.
+//!
+//! They need a graphics adapter: on a machine without GPU install the software Vulkan driver
+//! (`apt-get install mesa-vulkan-drivers libvulkan1`). Without one they FAIL (never skip).
+//! Images are written to `$CARGO_TARGET_TMPDIR/render-tests/` for inspection.
+//! `UPDATE_GOLDEN=1 cargo test --test render` rewrites `tests/golden/*.png`.
+#![cfg(feature = "gui")]
+
+use std::path::PathBuf;
+use std::sync::Arc;
+
+use eframe::egui;
+use eframe::wgpu;
+use quadsim::plots::{self, PlotOptions};
+use quadsim::render::{
+    self, Bounds3, EguiOffscreen, GpuContext, Marker, OrbitCamera, RenderError, RgbaImage,
+    SceneFrame, VehiclePose,
+};
+use quadsim::telemetry::{Recording, Sample};
+
+fn gpu() -> GpuContext {
+    match GpuContext::new() {
+        Ok(gpu) => gpu,
+        Err(e) => panic!("the GPU tests need a graphics adapter and found none: {e}"),
+    }
+}
+
+fn out_dir() -> PathBuf {
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("render-tests");
+    std::fs::create_dir_all(&dir).expect("create the test output folder");
+    dir
+}
+
+fn save(name: &str, image: &RgbaImage) {
+    render::write_png(out_dir().join(name), image).expect("write png");
+}
+
+/// P = [0.5 cos 0.5t, 0.5 sin 0.5t, 0.05t + 0.5], t in [0, 40].
+fn helix(n: usize) -> Vec<[f32; 3]> {
+    (0..n)
+        .map(|i| {
+            let t = 40.0 * i as f32 / (n - 1) as f32;
+            [0.5 * (0.5 * t).cos(), 0.5 * (0.5 * t).sin(), 0.05 * t + 0.5]
+        })
+        .collect()
+}
+
+fn helix_frame() -> SceneFrame {
+    let path = helix(4001);
+    let n = path.len();
+    SceneFrame {
+        flown_error: (0..n).map(|i| i as f32 / n as f32 * 0.2).collect(),
+        flown_path: path,
+        error_range: [0.0, 0.2],
+        ..Default::default()
+    }
+}
+
+fn color_distance(a: [u8; 4], b: [f32; 4]) -> f32 {
+    (0..3)
+        .map(|k| (f32::from(a[k]) - b[k] * 255.0).powi(2))
+        .sum::<f32>()
+        .sqrt()
+}
+
+fn is_path_color(p: [u8; 4]) -> bool {
+    (0..=256).any(|k| color_distance(p, render::error_colormap(k as f32 / 256.0)) < 30.0)
+}
+
+#[test]
+fn helix_pixels_are_path_colours_and_background_is_background() {
+    let gpu = gpu();
+    let frame = helix_frame();
+    let camera = OrbitCamera::fitted(&frame.bounds());
+    let (w, h) = (640u32, 480u32);
+    let image = render::render_scene(&gpu, &frame, &camera, w, h).expect("render");
+    save("helix.png", &image);
+    let mut checked = 0;
+    for i in (0..frame.flown_path.len()).step_by(97) {
+        let px = camera
+            .pixel_from_world(frame.flown_path[i], [w, h])
+            .expect("the fitted helix lies in front of the camera");
+        let (x, y) = (px[0].floor() as u32, px[1].floor() as u32);
+        let p = image.pixel(x, y).expect("the fitted helix projects inside the image");
+        assert!(is_path_color(p), "point {i} at ({x}, {y}) has colour {p:?}, not a path colour");
+        checked += 1;
+    }
+    assert!(checked > 30);
+    let bg = frame.style.background;
+    for (x, y) in [(3, 3), (w - 4, 3), (w / 2, 2), (3, h / 4)] {
+        let p = image.pixel(x, y).expect("inside");
+        assert!(color_distance(p, bg) < 3.0, "({x}, {y}) should be background, is {p:?}");
+    }
+}
+
+fn small_scene() -> (SceneFrame, OrbitCamera) {
+    let path: Vec<[f32; 3]> = (0..60)
+        .map(|i| {
+            let t = i as f32 / 59.0;
+            [2.0 * t - 1.0, (3.0 * t).sin() * 0.6, 0.5 + t]
+        })
+        .collect();
+    let reference: Vec<[f32; 3]> = path.iter().map(|p| [p[0], p[1] + 0.15, p[2]]).collect();
+    let frame = SceneFrame {
+        flown_error: (0..path.len()).map(|i| i as f32 / 59.0).collect(),
+        error_range: [0.0, 1.0],
+        vehicle: Some(VehiclePose {
+            position: [0.2, 0.0, 1.0],
+            euler: [0.3, -0.2, 0.6],
+            pwm: [0.2, 0.5, 0.8, 1.0],
+        }),
+        disturbance_force: Some([1.5, 1.0, 0.5]),
+        markers: vec![Marker {
+            position: path[0],
+            color: render::scene::START_COLOR,
+            radius: 0.06,
+        }],
+        flown_path: path,
+        reference_path: reference,
+        ..Default::default()
+    };
+    let mut camera = OrbitCamera::fitted(&frame.bounds());
+    camera.distance *= 0.9;
+    (frame, camera)
+}
+
+#[test]
+fn small_scene_matches_golden_image() {
+    let gpu = gpu();
+    let (frame, camera) = small_scene();
+    let image = render::render_scene(&gpu, &frame, &camera, 160, 120).expect("render");
+    save("small_scene.png", &image);
+    let golden = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/golden/small_scene.png");
+    if std::env::var_os("UPDATE_GOLDEN").is_some() {
+        render::write_png(&golden, &image).expect("write golden");
+        return;
+    }
+    let expected = render::read_png(&golden)
+        .unwrap_or_else(|e| panic!("{e}; run with UPDATE_GOLDEN=1 to create it"));
+    assert_eq!((expected.width, expected.height), (image.width, image.height));
+    // Rasterisers differ slightly (lavapipe versions, MSAA patterns): allow small differences on
+    // a few pixels, fail on anything that moves or recolours the scene.
+    let mut bad = 0;
+    for (a, b) in image.pixels.chunks(4).zip(expected.pixels.chunks(4)) {
+        let d = (0..3).map(|k| a[k].abs_diff(b[k])).max().unwrap_or(0);
+        if d > 24 {
+            bad += 1;
+        }
+    }
+    let allowed = (image.width * image.height) as usize / 100;
+    assert!(bad <= allowed, "{bad} pixels differ from the golden image (allowed {allowed}); see {}", out_dir().display());
+}
+
+#[test]
+fn missing_backend_is_a_no_adapter_error_not_a_panic() {
+    // DX12 does not exist on Linux (nor Metal): no adapter can be found.
+    let backends = if cfg!(windows) { wgpu::Backends::METAL } else { wgpu::Backends::DX12 };
+    match GpuContext::with_backends(backends) {
+        Err(e @ RenderError::NoAdapter { .. }) => {
+            let message = e.to_string();
+            assert!(message.contains("mesa-vulkan-drivers"), "{message}");
+        }
+        Err(e) => panic!("expected NoAdapter, got {e}"),
+        Ok(_) => panic!("expected no adapter for {backends:?}"),
+    }
+    assert_eq!(render::EXIT_NO_ADAPTER, 3);
+}
+
+fn synthetic_recording(seconds: f64, dt: f64) -> Recording {
+    let n = (seconds / dt) as usize;
+    Recording {
+        samples: (0..n)
+            .map(|i| {
+                let t = i as f64 * dt;
+                let decay = (-t / 5.0).exp();
+                Sample {
+                    t,
+                    position: [0.5 * (0.5 * t).cos(), 0.5 * (0.5 * t).sin(), 0.05 * t + 0.5],
+                    position_ref: [0.5 * (0.5 * t).cos(), 0.5 * (0.5 * t).sin(), 0.05 * t + 0.5 + 0.05 * decay],
+                    attitude: [0.05 * (t).sin(), 0.04 * (t).cos(), 0.5 * t],
+                    attitude_ref: [0.05 * (t).sin(), 0.04 * (t).cos(), 0.5 * t],
+                    e1: [0.0, 0.0, -0.05 * decay, 0.0, 0.0, 0.01 * decay],
+                    e2: [0.01 * decay, -0.01 * decay, 0.0, 0.0, 0.0, 0.0],
+                    d_p: [0.3 * (0.2 * t).sin(), 0.2, 0.0],
+                    d_p_hat: [0.3 * (0.2 * t).sin() * (1.0 - decay), 0.2 * (1.0 - decay), 0.0],
+                    d_a: [0.01, 0.0, 0.005 * (t).sin()],
+                    d_a_hat: [0.01 * (1.0 - decay), 0.0, 0.005 * (t).sin() * (1.0 - decay)],
+                    w_c1: std::array::from_fn(|k| (k as f64 + 1.0) * (1.0 - decay)),
+                    w_c2: (0..33).map(|k| 0.1 * k as f64 * (1.0 - decay)).collect(),
+                    pwm: [0.5 + 0.05 * t.sin(), 0.5, 0.5 - 0.05 * t.sin(), 0.5],
+                    hjb_residual: [decay, 0.5 * decay],
+                    ..Default::default()
+                }
+            })
+            .collect(),
+    }
+}
+
+fn distinct_colors(image: &RgbaImage) -> usize {
+    let mut set = std::collections::HashSet::new();
+    for p in image.pixels.chunks(4) {
+        set.insert([p[0] >> 3, p[1] >> 3, p[2] >> 3]);
+    }
+    set.len()
+}
+
+#[test]
+fn egui_offscreen_renders_a_plot_and_a_scene_callback() {
+    let gpu = gpu();
+    let rec = synthetic_recording(20.0, 0.01);
+    let opts = PlotOptions {
+        w_c1_optimal: Some(std::array::from_fn(|k| k as f64 + 1.0)),
+        cursor_t: Some(12.0),
+        ..Default::default()
+    };
+    let mut egui = EguiOffscreen::new(&gpu);
+    let image = egui
+        .render(&gpu, [640.0, 360.0], 1.0, |ui| plots::position_critic_weights_plot_ui(ui, &rec, &opts))
+        .expect("render egui");
+    save("egui_weights_plot.png", &image);
+    assert!(distinct_colors(&image) > 12, "the plot image looks blank");
+
+    let frame = Arc::new(SceneFrame::from_recording(&rec, Some(1500), &[]));
+    let camera = OrbitCamera::fitted(&frame.bounds());
+    let image = egui
+        .render(&gpu, [320.0, 240.0], 1.0, |ui| {
+            let size = ui.available_size();
+            render::scene_ui(ui, egui::Id::unique("scene"), size, frame.clone(), camera);
+        })
+        .expect("render egui scene");
+    save("egui_scene.png", &image);
+    let path_pixels = image.pixels.chunks(4).filter(|p| is_path_color([p[0], p[1], p[2], p[3]])).count();
+    assert!(path_pixels > 200, "the scene callback drew {path_pixels} path pixels");
+}
+
+#[test]
+fn all_plots_render_offscreen() {
+    let gpu = gpu();
+    let rec = synthetic_recording(30.0, 0.005);
+    let ghost = synthetic_recording(25.0, 0.01);
+    let opts = PlotOptions {
+        ghost: Some(&ghost),
+        window_s: Some(20.0),
+        cursor_t: Some(25.0),
+        w_c2_indices: vec![0, 5, 32],
+        ..Default::default()
+    };
+    let image = render::render_egui_to_image(&gpu, [1200.0, 1400.0], 1.0, |ui| plots::all_plots_ui(ui, &rec, &opts))
+        .expect("render");
+    save("all_plots.png", &image);
+    assert!(distinct_colors(&image) > 20);
+}
+
+#[test]
+fn full_scene_from_recording_with_ghost() {
+    let gpu = gpu();
+    let rec = synthetic_recording(40.0, 0.01);
+    let ghost = synthetic_recording(40.0, 0.02);
+    let reference: Vec<[f64; 3]> = rec.samples.iter().map(|s| s.position_ref).collect();
+    let upto = 2500;
+    let mut ghost_rec = ghost;
+    for s in &mut ghost_rec.samples {
+        s.position[0] += 0.1;
+    }
+    let frame = SceneFrame::from_recording(&rec, Some(upto), &reference)
+        .with_ghost(&ghost_rec, Some(rec.samples[upto].t));
+    let mut camera = OrbitCamera::fitted(&frame.bounds());
+    let image = render::render_scene(&gpu, &frame, &camera, 960, 640).expect("render");
+    save("scene_full.png", &image);
+    // A close-up of the vehicle.
+    if let Some(v) = frame.vehicle {
+        camera.target = v.position;
+        camera.distance = 2.0;
+        let image = render::render_scene(&gpu, &frame, &camera, 640, 480).expect("render");
+        save("vehicle_closeup.png", &image);
+    }
+    assert!(!Bounds3::from_points(&frame.flown_path).is_empty());
+}

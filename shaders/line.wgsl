@@ -110,8 +110,7 @@ fn linear_from_gamma(c: vec3<f32>) -> vec3<f32> {
     return select(hi, lo, c <= vec3<f32>(0.04045));
 }
 
-@fragment
-fn fs_main(in: VsOut) -> @location(0) vec4<f32> {
+fn coverage_of(in: VsOut) -> f32 {
     let p = in.position.xy;
     let ab = in.s1 - in.s0;
     let l2 = dot(ab, ab);
@@ -120,11 +119,26 @@ fn fs_main(in: VsOut) -> @location(0) vec4<f32> {
         t = clamp(dot(p - in.s0, ab) / l2, 0.0, 1.0);
     }
     let dist = length(p - (in.s0 + ab * t));
-    let coverage = clamp(in.half_width + 0.5 - dist, 0.0, 1.0);
-    if (coverage <= 0.0) {
+    var coverage = clamp(in.half_width + 0.5 - dist, 0.0, 1.0);
+    if (in.dash > 0.0 && fract(in.arc / in.dash) > 0.55) {
+        coverage = 0.0;
+    }
+    return coverage;
+}
+
+// Depth pre-pass: only the line cores (coverage >= 1/2) write depth, so the faint anti-aliased
+// fringe of one segment never hides its neighbours or lines behind it.
+@fragment
+fn fs_depth(in: VsOut) {
+    if (coverage_of(in) < 0.5) {
         discard;
     }
-    if (in.dash > 0.0 && fract(in.arc / in.dash) > 0.55) {
+}
+
+@fragment
+fn fs_main(in: VsOut) -> @location(0) vec4<f32> {
+    let coverage = coverage_of(in);
+    if (coverage <= 0.0) {
         discard;
     }
     var c = in.color;

@@ -4,8 +4,8 @@
 //! Data flows one way (see `ARCHITECTURE.md`):
 //! scenario -> simulation (model, reference, disturbance, control) -> telemetry -> views.
 
-pub mod telemetry;
 #[cfg(feature = "gui")]
 pub mod plots;
 #[cfg(feature = "gui")]
 pub mod render;
+pub mod telemetry;

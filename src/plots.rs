@@ -99,7 +99,11 @@ pub fn decimated_series(
     let point = |s: &Sample| [s.t, f(s)];
     let max_points = max_points.max(4);
     if samples.len() <= max_points {
-        return samples.iter().map(point).filter(|p| p[1].is_finite()).collect();
+        return samples
+            .iter()
+            .map(point)
+            .filter(|p| p[1].is_finite())
+            .collect();
     }
     let buckets = max_points / 2;
     let size = samples.len().div_ceil(buckets);
@@ -122,7 +126,11 @@ pub fn decimated_series(
         match (lo, hi) {
             (Some((i, a)), Some((j, b))) if i == j => out.push([chunk[i].t, a.max(b)]),
             (Some((i, a)), Some((j, b))) => {
-                let (first, second) = if i < j { ((i, a), (j, b)) } else { ((j, b), (i, a)) };
+                let (first, second) = if i < j {
+                    ((i, a), (j, b))
+                } else {
+                    ((j, b), (i, a))
+                };
                 out.push([chunk[first.0].t, first.1]);
                 out.push([chunk[second.0].t, second.1]);
             }
@@ -180,7 +188,9 @@ fn plot_signals(
         .x_axis_label("t [s]")
         .y_axis_label(y_label);
     if let Some(group) = opts.link_group {
-        plot = plot.link_axis(group, [true, false]).link_cursor(group, [true, false]);
+        plot = plot
+            .link_axis(group, [true, false])
+            .link_cursor(group, [true, false]);
     }
     if let Some((a, b)) = window {
         plot = plot.include_x(a).include_x(b);
@@ -194,7 +204,11 @@ fn plot_signals(
     plot.show(ui, |plot_ui| {
         for s in &signals {
             let points = decimated_series(rec, range.clone(), max, &s.get);
-            plot_ui.line(Line::new(s.name.clone(), points).color(s.color).style(s.style));
+            plot_ui.line(
+                Line::new(s.name.clone(), points)
+                    .color(s.color)
+                    .style(s.style),
+            );
             if let (true, Some((g, r))) = (s.ghosted, &ghost_range) {
                 let points = decimated_series(g, r.clone(), max, &s.get);
                 plot_ui.line(
@@ -277,20 +291,50 @@ const XYZ: [&str; 3] = ["x", "y", "z"];
 pub fn disturbance_force_plot_ui(ui: &mut egui::Ui, rec: &Recording, opts: &PlotOptions<'_>) {
     let mut signals = Vec::new();
     for k in 0..3 {
-        signals.push(solid(format!("d_p,{}", XYZ[k]), k, move |s: &Sample| s.d_p[k]));
-        signals.push(dotted(format!("d̂_p,{} (estimate)", XYZ[k]), k, move |s: &Sample| s.d_p_hat[k]));
+        signals.push(solid(format!("d_p,{}", XYZ[k]), k, move |s: &Sample| {
+            s.d_p[k]
+        }));
+        signals.push(dotted(
+            format!("d̂_p,{} (estimate)", XYZ[k]),
+            k,
+            move |s: &Sample| s.d_p_hat[k],
+        ));
     }
-    plot_signals(ui, "d_p", "Disturbance force d_p vs estimate", "force [N]", rec, opts, signals, |_| {});
+    plot_signals(
+        ui,
+        "d_p",
+        "Disturbance force d_p vs estimate",
+        "force [N]",
+        rec,
+        opts,
+        signals,
+        |_| {},
+    );
 }
 
 /// Disturbance torque d_a and its observer estimate (eq. 83).
 pub fn disturbance_torque_plot_ui(ui: &mut egui::Ui, rec: &Recording, opts: &PlotOptions<'_>) {
     let mut signals = Vec::new();
     for k in 0..3 {
-        signals.push(solid(format!("d_a,{}", XYZ[k]), k, move |s: &Sample| s.d_a[k]));
-        signals.push(dotted(format!("d̂_a,{} (estimate)", XYZ[k]), k, move |s: &Sample| s.d_a_hat[k]));
+        signals.push(solid(format!("d_a,{}", XYZ[k]), k, move |s: &Sample| {
+            s.d_a[k]
+        }));
+        signals.push(dotted(
+            format!("d̂_a,{} (estimate)", XYZ[k]),
+            k,
+            move |s: &Sample| s.d_a_hat[k],
+        ));
     }
-    plot_signals(ui, "d_a", "Disturbance torque d_a vs estimate", "torque [N·m]", rec, opts, signals, |_| {});
+    plot_signals(
+        ui,
+        "d_a",
+        "Disturbance torque d_a vs estimate",
+        "torque [N·m]",
+        rec,
+        opts,
+        signals,
+        |_| {},
+    );
 }
 
 /// Position P and reference P_d.
@@ -298,9 +342,20 @@ pub fn position_plot_ui(ui: &mut egui::Ui, rec: &Recording, opts: &PlotOptions<'
     let mut signals = Vec::new();
     for k in 0..3 {
         signals.push(solid(XYZ[k], k, move |s: &Sample| s.position[k]));
-        signals.push(dotted(format!("{}_d", XYZ[k]), k, move |s: &Sample| s.position_ref[k]));
+        signals.push(dotted(format!("{}_d", XYZ[k]), k, move |s: &Sample| {
+            s.position_ref[k]
+        }));
     }
-    plot_signals(ui, "position", "Position P vs reference P_d", "position [m]", rec, opts, signals, |_| {});
+    plot_signals(
+        ui,
+        "position",
+        "Position P vs reference P_d",
+        "position [m]",
+        rec,
+        opts,
+        signals,
+        |_| {},
+    );
 }
 
 /// Euler angles Theta and references Theta_d, in degrees.
@@ -308,12 +363,23 @@ pub fn attitude_plot_ui(ui: &mut egui::Ui, rec: &Recording, opts: &PlotOptions<'
     const NAMES: [&str; 3] = ["φ", "θ", "ψ"];
     let mut signals = Vec::new();
     for k in 0..3 {
-        signals.push(solid(NAMES[k], k, move |s: &Sample| s.attitude[k].to_degrees()));
+        signals.push(solid(NAMES[k], k, move |s: &Sample| {
+            s.attitude[k].to_degrees()
+        }));
         signals.push(dotted(format!("{}_d", NAMES[k]), k, move |s: &Sample| {
             s.attitude_ref[k].to_degrees()
         }));
     }
-    plot_signals(ui, "attitude", "Attitude Θ vs reference Θ_d", "angle [deg]", rec, opts, signals, |_| {});
+    plot_signals(
+        ui,
+        "attitude",
+        "Attitude Θ vs reference Θ_d",
+        "angle [deg]",
+        rec,
+        opts,
+        signals,
+        |_| {},
+    );
 }
 
 /// Position-subsystem tracking error e_1 (eq. 73): position [m] and velocity [m/s] parts.
@@ -357,7 +423,16 @@ pub fn pwm_plot_ui(ui: &mut egui::Ui, rec: &Recording, opts: &PlotOptions<'_>) {
     let signals = (0..4)
         .map(|k| solid(format!("u{}", k + 1), k, move |s: &Sample| s.pwm[k]))
         .collect();
-    plot_signals(ui, "pwm", "Motor PWM", "duty [-]", rec, opts, signals, |_| {});
+    plot_signals(
+        ui,
+        "pwm",
+        "Motor PWM",
+        "duty [-]",
+        rec,
+        opts,
+        signals,
+        |_| {},
+    );
 }
 
 /// HJB residuals e_c (eq. 43) of the position and attitude critics.
@@ -366,7 +441,16 @@ pub fn hjb_residual_plot_ui(ui: &mut egui::Ui, rec: &Recording, opts: &PlotOptio
         solid("e_c position", 0, |s: &Sample| s.hjb_residual[0]),
         solid("e_c attitude", 1, |s: &Sample| s.hjb_residual[1]),
     ];
-    plot_signals(ui, "hjb", "HJB residual e_c", "residual [-]", rec, opts, signals, |_| {});
+    plot_signals(
+        ui,
+        "hjb",
+        "HJB residual e_c",
+        "residual [-]",
+        rec,
+        opts,
+        signals,
+        |_| {},
+    );
 }
 
 /// Every plot, two per row.
@@ -376,7 +460,10 @@ pub fn all_plots_ui(ui: &mut egui::Ui, rec: &Recording, opts: &PlotOptions<'_>) 
         [position_plot_ui, attitude_plot_ui],
         [position_error_plot_ui, attitude_error_plot_ui],
         [disturbance_force_plot_ui, disturbance_torque_plot_ui],
-        [position_critic_weights_plot_ui, attitude_critic_weights_plot_ui],
+        [
+            position_critic_weights_plot_ui,
+            attitude_critic_weights_plot_ui,
+        ],
         [pwm_plot_ui, hjb_residual_plot_ui],
     ];
     for row in ROWS {
@@ -410,7 +497,11 @@ mod tests {
         let pts = decimated_series(&r, 0..r.len(), 2000, |s| s.position[0]);
         assert!(pts.len() <= 2000, "{}", pts.len());
         let max = pts.iter().map(|p| p[1]).fold(f64::MIN, f64::max);
-        let true_max = r.samples.iter().map(|s| s.position[0]).fold(f64::MIN, f64::max);
+        let true_max = r
+            .samples
+            .iter()
+            .map(|s| s.position[0])
+            .fold(f64::MIN, f64::max);
         assert_eq!(max, true_max);
         assert!(pts.windows(2).all(|w| w[0][0] <= w[1][0]));
     }

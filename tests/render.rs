@@ -81,15 +81,32 @@ fn helix_pixels_are_path_colours_and_background_is_background() {
             .pixel_from_world(frame.flown_path[i], [w, h])
             .expect("the fitted helix lies in front of the camera");
         let (x, y) = (px[0].floor() as u32, px[1].floor() as u32);
-        let p = image.pixel(x, y).expect("the fitted helix projects inside the image");
-        assert!(is_path_color(p), "point {i} at ({x}, {y}) has colour {p:?}, not a path colour");
+        let p = image
+            .pixel(x, y)
+            .expect("the fitted helix projects inside the image");
+        // Where turns cross, the centre pixel may be an anti-aliased blend of two path colours:
+        // accept a path colour anywhere in the 3x3 neighbourhood.
+        let near = (-1i32..=1)
+            .flat_map(|dy| (-1i32..=1).map(move |dx| (dx, dy)))
+            .any(|(dx, dy)| {
+                image
+                    .pixel((x as i32 + dx) as u32, (y as i32 + dy) as u32)
+                    .is_some_and(is_path_color)
+            });
+        assert!(
+            near,
+            "point {i} at ({x}, {y}) has colour {p:?}, not a path colour"
+        );
         checked += 1;
     }
     assert!(checked > 30);
     let bg = frame.style.background;
-    for (x, y) in [(3, 3), (w - 4, 3), (w / 2, 2), (3, h / 4)] {
+    for (x, y) in [(3, 3), (w - 4, 3), (w / 4, 2), (3, h / 4), (w - 4, h / 2)] {
         let p = image.pixel(x, y).expect("inside");
-        assert!(color_distance(p, bg) < 3.0, "({x}, {y}) should be background, is {p:?}");
+        assert!(
+            color_distance(p, bg) < 3.0,
+            "({x}, {y}) should be background, is {p:?}"
+        );
     }
 }
 
@@ -137,7 +154,10 @@ fn small_scene_matches_golden_image() {
     }
     let expected = render::read_png(&golden)
         .unwrap_or_else(|e| panic!("{e}; run with UPDATE_GOLDEN=1 to create it"));
-    assert_eq!((expected.width, expected.height), (image.width, image.height));
+    assert_eq!(
+        (expected.width, expected.height),
+        (image.width, image.height)
+    );
     // Rasterisers differ slightly (lavapipe versions, MSAA patterns): allow small differences on
     // a few pixels, fail on anything that moves or recolours the scene.
     let mut bad = 0;
@@ -148,13 +168,21 @@ fn small_scene_matches_golden_image() {
         }
     }
     let allowed = (image.width * image.height) as usize / 100;
-    assert!(bad <= allowed, "{bad} pixels differ from the golden image (allowed {allowed}); see {}", out_dir().display());
+    assert!(
+        bad <= allowed,
+        "{bad} pixels differ from the golden image (allowed {allowed}); see {}",
+        out_dir().display()
+    );
 }
 
 #[test]
 fn missing_backend_is_a_no_adapter_error_not_a_panic() {
     // DX12 does not exist on Linux (nor Metal): no adapter can be found.
-    let backends = if cfg!(windows) { wgpu::Backends::METAL } else { wgpu::Backends::DX12 };
+    let backends = if cfg!(windows) {
+        wgpu::Backends::METAL
+    } else {
+        wgpu::Backends::DX12
+    };
     match GpuContext::with_backends(backends) {
         Err(e @ RenderError::NoAdapter { .. }) => {
             let message = e.to_string();
@@ -176,13 +204,21 @@ fn synthetic_recording(seconds: f64, dt: f64) -> Recording {
                 Sample {
                     t,
                     position: [0.5 * (0.5 * t).cos(), 0.5 * (0.5 * t).sin(), 0.05 * t + 0.5],
-                    position_ref: [0.5 * (0.5 * t).cos(), 0.5 * (0.5 * t).sin(), 0.05 * t + 0.5 + 0.05 * decay],
+                    position_ref: [
+                        0.5 * (0.5 * t).cos(),
+                        0.5 * (0.5 * t).sin(),
+                        0.05 * t + 0.5 + 0.05 * decay,
+                    ],
                     attitude: [0.05 * (t).sin(), 0.04 * (t).cos(), 0.5 * t],
                     attitude_ref: [0.05 * (t).sin(), 0.04 * (t).cos(), 0.5 * t],
                     e1: [0.0, 0.0, -0.05 * decay, 0.0, 0.0, 0.01 * decay],
                     e2: [0.01 * decay, -0.01 * decay, 0.0, 0.0, 0.0, 0.0],
                     d_p: [0.3 * (0.2 * t).sin(), 0.2, 0.0],
-                    d_p_hat: [0.3 * (0.2 * t).sin() * (1.0 - decay), 0.2 * (1.0 - decay), 0.0],
+                    d_p_hat: [
+                        0.3 * (0.2 * t).sin() * (1.0 - decay),
+                        0.2 * (1.0 - decay),
+                        0.0,
+                    ],
                     d_a: [0.01, 0.0, 0.005 * (t).sin()],
                     d_a_hat: [0.01 * (1.0 - decay), 0.0, 0.005 * (t).sin() * (1.0 - decay)],
                     w_c1: std::array::from_fn(|k| (k as f64 + 1.0) * (1.0 - decay)),
@@ -215,7 +251,9 @@ fn egui_offscreen_renders_a_plot_and_a_scene_callback() {
     };
     let mut egui = EguiOffscreen::new(&gpu);
     let image = egui
-        .render(&gpu, [640.0, 360.0], 1.0, |ui| plots::position_critic_weights_plot_ui(ui, &rec, &opts))
+        .render(&gpu, [640.0, 360.0], 1.0, |ui| {
+            plots::position_critic_weights_plot_ui(ui, &rec, &opts)
+        })
         .expect("render egui");
     save("egui_weights_plot.png", &image);
     assert!(distinct_colors(&image) > 12, "the plot image looks blank");
@@ -229,8 +267,15 @@ fn egui_offscreen_renders_a_plot_and_a_scene_callback() {
         })
         .expect("render egui scene");
     save("egui_scene.png", &image);
-    let path_pixels = image.pixels.chunks(4).filter(|p| is_path_color([p[0], p[1], p[2], p[3]])).count();
-    assert!(path_pixels > 200, "the scene callback drew {path_pixels} path pixels");
+    let path_pixels = image
+        .pixels
+        .chunks(4)
+        .filter(|p| is_path_color([p[0], p[1], p[2], p[3]]))
+        .count();
+    assert!(
+        path_pixels > 200,
+        "the scene callback drew {path_pixels} path pixels"
+    );
 }
 
 #[test]
@@ -245,8 +290,10 @@ fn all_plots_render_offscreen() {
         w_c2_indices: vec![0, 5, 32],
         ..Default::default()
     };
-    let image = render::render_egui_to_image(&gpu, [1200.0, 1400.0], 1.0, |ui| plots::all_plots_ui(ui, &rec, &opts))
-        .expect("render");
+    let image = render::render_egui_to_image(&gpu, [1200.0, 1400.0], 1.0, |ui| {
+        plots::all_plots_ui(ui, &rec, &opts)
+    })
+    .expect("render");
     save("all_plots.png", &image);
     assert!(distinct_colors(&image) > 20);
 }

@@ -149,7 +149,12 @@ impl SceneCallbackResources {
             depth: None,
         };
         let mut renderer = render_state.renderer.write();
-        Self::install(&mut renderer, &render_state.device, &render_state.adapter, egui_pass);
+        Self::install(
+            &mut renderer,
+            &render_state.device,
+            &render_state.adapter,
+            egui_pass,
+        );
     }
 }
 

@@ -136,7 +136,11 @@ impl OrbitCamera {
     /// The projection (camera -> clip) for a viewport of the given aspect ratio (width / height).
     pub fn clip_from_view(&self, aspect: f32) -> Mat4 {
         let (near, far) = self.clip_range();
-        let aspect = if aspect.is_finite() && aspect > 0.0 { aspect } else { 1.0 };
+        let aspect = if aspect.is_finite() && aspect > 0.0 {
+            aspect
+        } else {
+            1.0
+        };
         let fov = self.fov_y.clamp(0.05, 3.0);
         glam::camera::rh::proj::directx::perspective(fov, aspect, near, far)
     }
@@ -150,7 +154,8 @@ impl OrbitCamera {
     /// Where a world point lands, in pixels from the top-left corner (y down), or `None` when it
     /// is behind the near plane.
     pub fn pixel_from_world(&self, p_world: [f32; 3], size_px: [u32; 2]) -> Option<[f32; 2]> {
-        let clip = self.clip_from_world(size_px) * Vec4::new(p_world[0], p_world[1], p_world[2], 1.0);
+        let clip =
+            self.clip_from_world(size_px) * Vec4::new(p_world[0], p_world[1], p_world[2], 1.0);
         if clip.z < 0.0 || clip.w <= 0.0 {
             return None;
         }
@@ -197,15 +202,24 @@ mod tests {
             min: [-1.0, -1.0, 0.0],
             max: [1.0, 1.0, 2.0],
         });
-        let p = cam.pixel_from_world(cam.target, [200, 100]).expect("in front");
-        assert!((p[0] - 100.0).abs() < 1e-3 && (p[1] - 50.0).abs() < 1e-3, "{p:?}");
+        let p = cam
+            .pixel_from_world(cam.target, [200, 100])
+            .expect("in front");
+        assert!(
+            (p[0] - 100.0).abs() < 1e-3 && (p[1] - 50.0).abs() < 1e-3,
+            "{p:?}"
+        );
     }
 
     #[test]
     fn world_z_points_up_on_screen() {
         let cam = OrbitCamera::default();
-        let lo = cam.pixel_from_world([0.0, 0.0, 0.0], [100, 100]).expect("in front");
-        let hi = cam.pixel_from_world([0.0, 0.0, 1.0], [100, 100]).expect("in front");
+        let lo = cam
+            .pixel_from_world([0.0, 0.0, 0.0], [100, 100])
+            .expect("in front");
+        let hi = cam
+            .pixel_from_world([0.0, 0.0, 1.0], [100, 100])
+            .expect("in front");
         assert!(hi[1] < lo[1]);
     }
 
@@ -223,7 +237,10 @@ mod tests {
                 if i & 4 == 0 { b.min[2] } else { b.max[2] },
             ];
             let p = cam.pixel_from_world(c, [100, 100]).expect("in front");
-            assert!((0.0..=100.0).contains(&p[0]) && (0.0..=100.0).contains(&p[1]), "{c:?} -> {p:?}");
+            assert!(
+                (0.0..=100.0).contains(&p[0]) && (0.0..=100.0).contains(&p[1]),
+                "{c:?} -> {p:?}"
+            );
         }
     }
 }

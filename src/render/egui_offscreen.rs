@@ -1,9 +1,9 @@
 //! Headless egui: run a UI closure, paint it through `egui_wgpu::Renderer` into a texture and
 //! read it back. Scene paint callbacks ([`super::SceneCallback`]) work here too.
 
-use eframe::wgpu;
 use eframe::egui;
 use eframe::egui_wgpu;
+use eframe::wgpu;
 
 use super::callback::{EguiPassFormat, SceneCallbackResources};
 use super::offscreen::{GpuContext, OFFSCREEN_FORMAT, RenderError, RgbaImage};
@@ -69,7 +69,10 @@ impl EguiOffscreen {
         let height = (size_points[1] * ppp).round();
         let max = gpu.device.limits().max_texture_dimension_2d as f32;
         if !(width >= 1.0 && height >= 1.0 && width <= max && height <= max) {
-            return Err(RenderError::Size(width.max(0.0) as u32, height.max(0.0) as u32));
+            return Err(RenderError::Size(
+                width.max(0.0) as u32,
+                height.max(0.0) as u32,
+            ));
         }
         let (width, height) = (width as u32, height as u32);
         let mut input = egui::RawInput {
@@ -90,7 +93,7 @@ impl EguiOffscreen {
         for pass in 0..PASSES {
             let mut raw = input.clone();
             raw.time = Some(pass as f64 * 0.1);
-            let out = self.ctx.run_ui(raw, |ui| {
+            let mut out = self.ctx.run_ui(raw, |ui| {
                 egui::CentralPanel::default().show(ui, |ui| ui_fn(ui));
             });
             for (id, deltas) in &out.textures_delta.set {
@@ -103,13 +106,16 @@ impl EguiOffscreen {
                 for id in &out.textures_delta.free {
                     self.renderer.free_texture(id);
                 }
+                out.textures_delta.clear();
             }
             output = Some(out);
         }
-        let Some(output) = output else {
+        let Some(mut output) = output else {
             return Err(RenderError::Readback("egui produced no output".into()));
         };
-        let jobs = self.ctx.tessellate(output.shapes, output.pixels_per_point);
+        let jobs = self
+            .ctx
+            .tessellate(std::mem::take(&mut output.shapes), output.pixels_per_point);
         let screen = egui_wgpu::ScreenDescriptor {
             size_in_pixels: [width, height],
             pixels_per_point: output.pixels_per_point,
@@ -131,10 +137,12 @@ impl EguiOffscreen {
         let view = texture.create_view(&wgpu::TextureViewDescriptor::default());
         let mut encoder = gpu
             .device
-            .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("egui offscreen") });
-        let user_buffers = self
-            .renderer
-            .update_buffers(&gpu.device, &gpu.queue, &mut encoder, &jobs, &screen);
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("egui offscreen"),
+            });
+        let user_buffers =
+            self.renderer
+                .update_buffers(&gpu.device, &gpu.queue, &mut encoder, &jobs, &screen);
         {
             let mut pass = encoder
                 .begin_render_pass(&wgpu::RenderPassDescriptor {
@@ -153,11 +161,15 @@ impl EguiOffscreen {
                 .forget_lifetime();
             self.renderer.render(&mut pass, &jobs, &screen);
         }
-        gpu.queue
-            .submit(user_buffers.into_iter().chain(std::iter::once(encoder.finish())));
+        gpu.queue.submit(
+            user_buffers
+                .into_iter()
+                .chain(std::iter::once(encoder.finish())),
+        );
         for id in &output.textures_delta.free {
             self.renderer.free_texture(id);
         }
+        output.textures_delta.clear();
         gpu.read_texture(&texture)
     }
 }

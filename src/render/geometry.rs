@@ -1,7 +1,7 @@
 //! CPU-side tessellation of a [`SceneFrame`] into line segments and lit triangles (world frame).
 
 use bytemuck::{Pod, Zeroable};
-use glam::{Mat3, Vec3};
+use glam::{Mat3, Mat4, Vec2, Vec3};
 
 use super::scene::{
     DISTURBANCE_COLOR, GHOST_COLOR, REFERENCE_COLOR, SceneFrame, VehiclePose, error_colormap,
@@ -76,8 +76,39 @@ pub fn rotor_spins_clockwise(i: usize) -> bool {
     i % 2 == 0
 }
 
+/// Projects world points to pixels (to thin polylines to segments of about a pixel or more).
+#[derive(Clone, Copy, Debug)]
+pub struct Projector {
+    clip_from_world: Mat4,
+    size_px: Vec2,
+}
+
+impl Projector {
+    /// For a viewport of `size_px` seen through `clip_from_world`.
+    pub fn new(clip_from_world: Mat4, size_px: [u32; 2]) -> Self {
+        Self {
+            clip_from_world,
+            size_px: Vec2::new(size_px[0] as f32, size_px[1] as f32),
+        }
+    }
+
+    /// Pixel position (y down), or `None` behind the near plane.
+    pub fn pixel(&self, p: Vec3) -> Option<Vec2> {
+        let c = self.clip_from_world * p.extend(1.0);
+        (c.z >= 0.0 && c.w > 0.0).then(|| {
+            let ndc = Vec2::new(c.x, c.y) / c.w;
+            Vec2::new(ndc.x * 0.5 + 0.5, 0.5 - ndc.y * 0.5) * self.size_px
+        })
+    }
+}
+
+/// Points of a polyline closer than this on screen to the last kept one are skipped.
+const MIN_SEGMENT_PX: f32 = 1.5;
+
 impl Layer {
-    /// A polyline with one colour per point (or `colors` empty: `color` everywhere).
+    /// A polyline with one colour per point (or `colors` empty: `color` everywhere). With a
+    /// `projector`, points less than [`MIN_SEGMENT_PX`] from the previous kept point on screen
+    /// are skipped (the arc length, for dashes, still counts them).
     pub fn polyline(
         &mut self,
         points: &[[f32; 3]],
@@ -85,24 +116,36 @@ impl Layer {
         color: [f32; 4],
         width_px: f32,
         dash: f32,
+        projector: Option<&Projector>,
     ) {
-        let mut arc = 0.0f32;
-        for (k, w) in points.windows(2).enumerate() {
-            let (a, b) = (Vec3::from(w[0]), Vec3::from(w[1]));
-            let len = a.distance(b);
-            if !len.is_finite() {
+        let mut kept: Option<(Vec3, f32, [f32; 4], Option<Vec2>)> = None;
+        let last = points.len().saturating_sub(1);
+        for (k, p) in points.iter().enumerate() {
+            let b = Vec3::from(*p);
+            if !b.is_finite() {
                 continue;
             }
-            let c0 = colors.get(k).copied().unwrap_or(color);
-            let c1 = colors.get(k + 1).copied().unwrap_or(color);
+            let c1 = colors.get(k).copied().unwrap_or(color);
+            let px = projector.and_then(|pr| pr.pixel(b));
+            let Some((a, arc_a, c0, px_a)) = kept else {
+                kept = Some((b, 0.0, c1, px));
+                continue;
+            };
+            let arc_b = arc_a + a.distance(b);
+            if k != last
+                && let (Some(pa), Some(pb)) = (px_a, px)
+                && pa.distance(pb) < MIN_SEGMENT_PX
+            {
+                continue;
+            }
             self.lines.push(LineSegment {
-                p0: [a.x, a.y, a.z, arc],
-                p1: [b.x, b.y, b.z, arc + len],
+                p0: [a.x, a.y, a.z, arc_a],
+                p1: [b.x, b.y, b.z, arc_b],
                 c0,
                 c1,
                 params: [width_px, dash, 0.0, 0.0],
             });
-            arc += len;
+            kept = Some((b, arc_b, c1, px));
         }
     }
 
@@ -154,7 +197,14 @@ impl Layer {
     }
 
     /// A closed cylinder (disc) of `radius` around `axis` (unit) through `center`.
-    pub fn cylinder(&mut self, center: Vec3, axis: Vec3, radius: f32, half_height: f32, color: [f32; 4]) {
+    pub fn cylinder(
+        &mut self,
+        center: Vec3,
+        axis: Vec3,
+        radius: f32,
+        half_height: f32,
+        color: [f32; 4],
+    ) {
         const N: usize = 24;
         let (u, v) = axis.any_orthonormal_pair();
         let top = center + axis * half_height;
@@ -165,7 +215,13 @@ impl Layer {
             let r0 = u * a0.cos() + v * a0.sin();
             let r1 = u * a1.cos() + v * a1.sin();
             self.tri(top, top + r0 * radius, top + r1 * radius, axis, color);
-            self.tri(bottom, bottom + r1 * radius, bottom + r0 * radius, -axis, color);
+            self.tri(
+                bottom,
+                bottom + r1 * radius,
+                bottom + r0 * radius,
+                -axis,
+                color,
+            );
             self.quad(
                 bottom + r0 * radius,
                 bottom + r1 * radius,
@@ -191,7 +247,13 @@ impl Layer {
             let r0 = u * a0.cos() + v * a0.sin();
             let r1 = u * a1.cos() + v * a1.sin();
             let n = (r0 + r1).normalize_or_zero() + axis * 0.5;
-            self.tri(base + r0 * radius, base + r1 * radius, tip, n.normalize_or_zero(), color);
+            self.tri(
+                base + r0 * radius,
+                base + r1 * radius,
+                tip,
+                n.normalize_or_zero(),
+                color,
+            );
             self.tri(base, base + r1 * radius, base + r0 * radius, -axis, color);
         }
     }
@@ -207,7 +269,12 @@ impl Layer {
         };
         for i in 0..STACKS {
             for j in 0..SLICES {
-                let (a, b, c, d) = (point(i, j), point(i + 1, j), point(i + 1, j + 1), point(i, j + 1));
+                let (a, b, c, d) = (
+                    point(i, j),
+                    point(i + 1, j),
+                    point(i + 1, j + 1),
+                    point(i, j + 1),
+                );
                 for (p, q, r) in [(a, b, c), (a, c, d)] {
                     for n in [p, q, r] {
                         self.triangles.push(MeshVertex {
@@ -224,7 +291,13 @@ impl Layer {
     /// The quadrotor at `pose`: body, four arms (arm 1, the +x body axis, in red), rotor discs
     /// coloured by PWM with a PWM bar above each hub, and a spin-direction arrow on each disc.
     /// `tint` replaces all colours when given (the ghost).
-    pub fn vehicle(&mut self, pose: &VehiclePose, scale: f32, arm_length: f32, tint: Option<[f32; 4]>) {
+    pub fn vehicle(
+        &mut self,
+        pose: &VehiclePose,
+        scale: f32,
+        arm_length: f32,
+        tint: Option<[f32; 4]>,
+    ) {
         let r = world_from_body(pose.euler);
         let p = Vec3::from(pose.position);
         let s = scale.max(1e-3);
@@ -232,21 +305,39 @@ impl Layer {
         let color = |c: [f32; 4]| tint.unwrap_or(c);
         let (bx, by, bz) = (r.x_axis, r.y_axis, r.z_axis);
         // Central body.
-        self.oriented_box(p, r, Vec3::new(0.055, 0.055, 0.022) * s, color([0.78, 0.80, 0.84, 1.0]));
+        self.oriented_box(
+            p,
+            r,
+            Vec3::new(0.055, 0.055, 0.022) * s,
+            color([0.78, 0.80, 0.84, 1.0]),
+        );
         // Arms.
         for i in 0..4 {
             let d_body = rotor_direction_body(i);
             let d = r * d_body;
             let arm_axes = Mat3::from_cols(d, bz.cross(d), bz);
-            let arm_color = if i == 0 { [0.85, 0.2, 0.2, 1.0] } else { [0.42, 0.44, 0.48, 1.0] };
-            self.oriented_box(p + d * (0.5 * l), arm_axes, Vec3::new(0.5 * l, 0.008 * s, 0.008 * s), color(arm_color));
+            let arm_color = if i == 0 {
+                [0.85, 0.2, 0.2, 1.0]
+            } else {
+                [0.42, 0.44, 0.48, 1.0]
+            };
+            self.oriented_box(
+                p + d * (0.5 * l),
+                arm_axes,
+                Vec3::new(0.5 * l, 0.008 * s, 0.008 * s),
+                color(arm_color),
+            );
             let hub = p + d * l;
             let u = pose.pwm[i];
             let disc_center = hub + bz * (0.018 * s);
             let radius = 0.085 * s;
             self.cylinder(disc_center, bz, radius, 0.003 * s, color(pwm_colormap(u)));
             // PWM bar: height proportional to the duty.
-            let u01 = if u.is_finite() { u.clamp(0.0, 1.0) } else { 0.0 };
+            let u01 = if u.is_finite() {
+                u.clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
             let bar_h = 0.12 * s * u01;
             if bar_h > 1e-6 {
                 self.oriented_box(
@@ -258,7 +349,11 @@ impl Layer {
             }
             if tint.is_none() {
                 // Spin arrow: a 3/4 arc with a head, clockwise seen from above for rotors 1 and 3.
-                let sign = if rotor_spins_clockwise(i) { -1.0f32 } else { 1.0 };
+                let sign = if rotor_spins_clockwise(i) {
+                    -1.0f32
+                } else {
+                    1.0
+                };
                 let arc_r = 0.62 * radius;
                 let lift = disc_center + bz * (0.004 * s);
                 let at = |a: f32| lift + (bx * a.cos() + by * a.sin()) * arc_r;
@@ -276,8 +371,18 @@ impl Layer {
                 let tangent = (bx * (-a_end.sin()) + by * a_end.cos()) * sign;
                 let radial = bx * a_end.cos() + by * a_end.sin();
                 let head = 0.35 * arc_r;
-                self.segment(prev, prev - tangent * head + radial * 0.5 * head, white, 1.5);
-                self.segment(prev, prev - tangent * head - radial * 0.5 * head, white, 1.5);
+                self.segment(
+                    prev,
+                    prev - tangent * head + radial * 0.5 * head,
+                    white,
+                    1.5,
+                );
+                self.segment(
+                    prev,
+                    prev - tangent * head - radial * 0.5 * head,
+                    white,
+                    1.5,
+                );
             }
         }
     }
@@ -325,15 +430,26 @@ fn grid(layer: &mut Layer, frame: &SceneFrame) {
             }
         }
     }
-    let step = if span > 60.0 { (span / 30.0).ceil() } else { 1.0 };
+    let step = if span > 60.0 {
+        (span / 30.0).ceil()
+    } else {
+        1.0
+    };
+    // On the positive half-axes the axis lines replace the grid lines (no depth fighting).
     let mut x = x0;
     while x <= x1 + 1e-3 {
-        layer.segment(Vec3::new(x, y0, z0), Vec3::new(x, y1, z0), major, 1.2);
+        let end = if x.abs() < 1e-3 { 0.0f32.max(y0) } else { y1 };
+        if end > y0 {
+            layer.segment(Vec3::new(x, y0, z0), Vec3::new(x, end, z0), major, 1.2);
+        }
         x += step;
     }
     let mut y = y0;
     while y <= y1 + 1e-3 {
-        layer.segment(Vec3::new(x0, y, z0), Vec3::new(x1, y, z0), major, 1.2);
+        let end = if y.abs() < 1e-3 { 0.0f32.max(x0) } else { x1 };
+        if end > x0 {
+            layer.segment(Vec3::new(x0, y, z0), Vec3::new(end, y, z0), major, 1.2);
+        }
         y += step;
     }
     // Axes from the origin (at grid height) with a tick every metre.
@@ -359,7 +475,7 @@ fn grid(layer: &mut Layer, frame: &SceneFrame) {
 }
 
 /// Tessellates `frame`.
-pub fn build(frame: &SceneFrame) -> SceneGeometry {
+pub fn build(frame: &SceneFrame, projector: Option<&Projector>) -> SceneGeometry {
     let mut g = SceneGeometry::default();
     let style = &frame.style;
     if style.show_grid {
@@ -371,27 +487,48 @@ pub fn build(frame: &SceneFrame) -> SceneGeometry {
         REFERENCE_COLOR,
         style.reference_width_px,
         style.reference_dash,
+        projector,
     );
     let [lo, hi] = frame.error_range;
     let span = (hi - lo).abs().max(1e-9);
     let colors: Vec<[f32; 4]> = (0..frame.flown_path.len())
         .map(|i| error_colormap((frame.flown_error.get(i).copied().unwrap_or(lo) - lo) / span))
         .collect();
-    g.opaque
-        .polyline(&frame.flown_path, &colors, error_colormap(0.0), style.path_width_px, 0.0);
+    g.opaque.polyline(
+        &frame.flown_path,
+        &colors,
+        error_colormap(0.0),
+        style.path_width_px,
+        0.0,
+        projector,
+    );
     for m in &frame.markers {
         g.opaque.sphere(Vec3::from(m.position), m.radius, m.color);
     }
     if let Some(v) = &frame.vehicle {
-        g.opaque.vehicle(v, style.vehicle_scale, style.arm_length, None);
+        g.opaque
+            .vehicle(v, style.vehicle_scale, style.arm_length, None);
         if let Some(f) = frame.disturbance_force {
-            g.opaque.arrow(Vec3::from(v.position), Vec3::from(f) * style.force_scale, 3.0, DISTURBANCE_COLOR);
+            g.opaque.arrow(
+                Vec3::from(v.position),
+                Vec3::from(f) * style.force_scale,
+                3.0,
+                DISTURBANCE_COLOR,
+            );
         }
     }
     if let Some(ghost) = &frame.ghost {
-        g.translucent.polyline(&ghost.path, &[], GHOST_COLOR, style.path_width_px, 0.0);
+        g.translucent.polyline(
+            &ghost.path,
+            &[],
+            GHOST_COLOR,
+            style.path_width_px,
+            0.0,
+            projector,
+        );
         if let Some(v) = &ghost.vehicle {
-            g.translucent.vehicle(v, style.vehicle_scale, style.arm_length, Some(GHOST_COLOR));
+            g.translucent
+                .vehicle(v, style.vehicle_scale, style.arm_length, Some(GHOST_COLOR));
         }
     }
     g
@@ -414,7 +551,8 @@ mod tests {
         assert!((r * Vec3::X).z < 0.0);
         // Composition order: Rz * Ry * Rx.
         let e = [0.1f32, -0.2, 0.7];
-        let expect = Mat3::from_rotation_z(e[2]) * Mat3::from_rotation_y(e[1]) * Mat3::from_rotation_x(e[0]);
+        let expect =
+            Mat3::from_rotation_z(e[2]) * Mat3::from_rotation_y(e[1]) * Mat3::from_rotation_x(e[0]);
         assert!((world_from_body(e) - expect).abs_diff_eq(Mat3::ZERO, 1e-6));
     }
 

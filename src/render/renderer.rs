@@ -1,7 +1,7 @@
 //! [`SceneRenderer`]: pipelines and buffers made once, per-frame uploads, draws into any pass.
 
-use eframe::wgpu;
 use bytemuck::{Pod, Zeroable};
+use eframe::wgpu;
 
 use super::camera::OrbitCamera;
 use super::geometry::{self, LineSegment, MeshVertex};
@@ -64,6 +64,7 @@ pub struct SceneRenderer {
     sample_count: u32,
     globals: wgpu::Buffer,
     bind_group: wgpu::BindGroup,
+    line_depth: wgpu::RenderPipeline,
     line_opaque: wgpu::RenderPipeline,
     line_translucent: wgpu::RenderPipeline,
     mesh_opaque: wgpu::RenderPipeline,
@@ -95,7 +96,11 @@ fn blend_alpha() -> wgpu::BlendState {
 impl SceneRenderer {
     /// Creates the pipelines and buffers for passes of `target_format` with `sample_count`
     /// samples (1 or a count the adapter supports, see [`super::supported_sample_count`]).
-    pub fn new(device: &wgpu::Device, target_format: wgpu::TextureFormat, sample_count: u32) -> Self {
+    pub fn new(
+        device: &wgpu::Device,
+        target_format: wgpu::TextureFormat,
+        sample_count: u32,
+    ) -> Self {
         let sample_count = sample_count.max(1);
         let globals = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("scene globals"),
@@ -140,11 +145,13 @@ impl SceneRenderer {
         let line_attributes = wgpu::vertex_attr_array![
             0 => Float32x4, 1 => Float32x4, 2 => Float32x4, 3 => Float32x4, 4 => Float32x4
         ];
-        let mesh_attributes = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Float32x4];
+        let mesh_attributes =
+            wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Float32x4];
         let make = |label: &str,
                     shader: &wgpu::ShaderModule,
                     buffer: wgpu::VertexBufferLayout<'_>,
-                    depth_write: bool| {
+                    depth_write: bool,
+                    depth_only: bool| {
             device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
                 label: Some(label),
                 layout: Some(&pipeline_layout),
@@ -164,7 +171,16 @@ impl SceneRenderer {
                     depth_write_enabled: Some(depth_write),
                     depth_compare: Some(wgpu::CompareFunction::LessEqual),
                     stencil: wgpu::StencilState::default(),
-                    bias: wgpu::DepthBiasState::default(),
+                    // The depth pre-pass sits a hair behind the colour pass of the same lines.
+                    bias: if depth_only {
+                        wgpu::DepthBiasState {
+                            constant: 8,
+                            slope_scale: 0.0,
+                            clamp: 0.0,
+                        }
+                    } else {
+                        wgpu::DepthBiasState::default()
+                    },
                 }),
                 multisample: wgpu::MultisampleState {
                     count: sample_count,
@@ -173,11 +189,15 @@ impl SceneRenderer {
                 },
                 fragment: Some(wgpu::FragmentState {
                     module: shader,
-                    entry_point: Some("fs_main"),
+                    entry_point: Some(if depth_only { "fs_depth" } else { "fs_main" }),
                     targets: &[Some(wgpu::ColorTargetState {
                         format: target_format,
                         blend: Some(blend_alpha()),
-                        write_mask: wgpu::ColorWrites::ALL,
+                        write_mask: if depth_only {
+                            wgpu::ColorWrites::empty()
+                        } else {
+                            wgpu::ColorWrites::ALL
+                        },
                     })],
                     compilation_options: wgpu::PipelineCompilationOptions::default(),
                 }),
@@ -195,15 +215,35 @@ impl SceneRenderer {
             step_mode: wgpu::VertexStepMode::Vertex,
             attributes: &mesh_attributes,
         };
-        let line_opaque = make("scene lines", &line_shader, line_layout(()), true);
-        let line_translucent = make("scene lines (translucent)", &line_shader, line_layout(()), false);
-        let mesh_opaque = make("scene mesh", &mesh_shader, mesh_layout(()), true);
-        let mesh_translucent = make("scene mesh (translucent)", &mesh_shader, mesh_layout(()), false);
+        let line_depth = make(
+            "scene lines (depth)",
+            &line_shader,
+            line_layout(()),
+            true,
+            true,
+        );
+        let line_opaque = make("scene lines", &line_shader, line_layout(()), false, false);
+        let line_translucent = make(
+            "scene lines (translucent)",
+            &line_shader,
+            line_layout(()),
+            false,
+            false,
+        );
+        let mesh_opaque = make("scene mesh", &mesh_shader, mesh_layout(()), true, false);
+        let mesh_translucent = make(
+            "scene mesh (translucent)",
+            &mesh_shader,
+            mesh_layout(()),
+            false,
+            false,
+        );
         Self {
             target_format,
             sample_count,
             globals,
             bind_group,
+            line_depth,
             line_opaque,
             line_translucent,
             mesh_opaque,
@@ -232,7 +272,11 @@ impl SceneRenderer {
         let conv = |v: f32| {
             let v = f64::from(v);
             if self.target_format.is_srgb() {
-                if v <= 0.04045 { v / 12.92 } else { ((v + 0.055) / 1.055).powf(2.4) }
+                if v <= 0.04045 {
+                    v / 12.92
+                } else {
+                    ((v + 0.055) / 1.055).powf(2.4)
+                }
             } else {
                 v
             }
@@ -266,34 +310,62 @@ impl SceneRenderer {
         queue.write_buffer(&self.globals, 0, bytemuck::bytes_of(&globals));
         self.background = frame.style.background;
 
-        let geometry = geometry::build(frame);
-        let n_lines = [geometry.opaque.lines.len(), geometry.translucent.lines.len()];
+        let projector = geometry::Projector::new(camera.clip_from_world(size), size);
+        let geometry = geometry::build(frame, Some(&projector));
+        let n_lines = [
+            geometry.opaque.lines.len(),
+            geometry.translucent.lines.len(),
+        ];
         let mut lines = geometry.opaque.lines;
         lines.extend_from_slice(&geometry.translucent.lines);
-        self.lines.write(device, queue, bytemuck::cast_slice(&lines));
-        self.line_ranges = [0..n_lines[0] as u32, n_lines[0] as u32..(n_lines[0] + n_lines[1]) as u32];
+        self.lines
+            .write(device, queue, bytemuck::cast_slice(&lines));
+        self.line_ranges = [
+            0..n_lines[0] as u32,
+            n_lines[0] as u32..(n_lines[0] + n_lines[1]) as u32,
+        ];
 
-        let n_tris = [geometry.opaque.triangles.len(), geometry.translucent.triangles.len()];
+        let n_tris = [
+            geometry.opaque.triangles.len(),
+            geometry.translucent.triangles.len(),
+        ];
         let mut tris = geometry.opaque.triangles;
         tris.extend_from_slice(&geometry.translucent.triangles);
-        self.triangles.write(device, queue, bytemuck::cast_slice(&tris));
-        self.triangle_ranges = [0..n_tris[0] as u32, n_tris[0] as u32..(n_tris[0] + n_tris[1]) as u32];
+        self.triangles
+            .write(device, queue, bytemuck::cast_slice(&tris));
+        self.triangle_ranges = [
+            0..n_tris[0] as u32,
+            n_tris[0] as u32..(n_tris[0] + n_tris[1]) as u32,
+        ];
     }
 
-    /// Records the draws of the last prepared frame: opaque meshes and lines, then the
-    /// translucent ghost.
+    /// Records the draws of the last prepared frame: opaque meshes, a depth pre-pass of the
+    /// line cores, the lines, then the translucent ghost.
     pub fn paint(&self, pass: &mut wgpu::RenderPass<'_>) {
         pass.set_bind_group(0, &self.bind_group, &[]);
         for layer in 0..2 {
             let tris = self.triangle_ranges[layer].clone();
             if !tris.is_empty() {
-                pass.set_pipeline(if layer == 0 { &self.mesh_opaque } else { &self.mesh_translucent });
+                pass.set_pipeline(if layer == 0 {
+                    &self.mesh_opaque
+                } else {
+                    &self.mesh_translucent
+                });
                 pass.set_vertex_buffer(0, self.triangles.buffer.slice(..));
                 pass.draw(tris, 0..1);
             }
             let lines = self.line_ranges[layer].clone();
             if !lines.is_empty() {
-                pass.set_pipeline(if layer == 0 { &self.line_opaque } else { &self.line_translucent });
+                pass.set_vertex_buffer(0, self.lines.buffer.slice(..));
+                if layer == 0 {
+                    pass.set_pipeline(&self.line_depth);
+                    pass.draw(0..6, lines.clone());
+                }
+                pass.set_pipeline(if layer == 0 {
+                    &self.line_opaque
+                } else {
+                    &self.line_translucent
+                });
                 pass.set_vertex_buffer(0, self.lines.buffer.slice(..));
                 pass.draw(0..6, lines);
             }
@@ -315,25 +387,31 @@ pub struct SceneTarget {
 
 impl SceneTarget {
     /// Textures of `size_px` for `format` with `sample_count` samples.
-    pub fn new(device: &wgpu::Device, format: wgpu::TextureFormat, sample_count: u32, size_px: [u32; 2]) -> Self {
+    pub fn new(
+        device: &wgpu::Device,
+        format: wgpu::TextureFormat,
+        sample_count: u32,
+        size_px: [u32; 2],
+    ) -> Self {
         let size = [size_px[0].max(1), size_px[1].max(1)];
         let extent = wgpu::Extent3d {
             width: size[0],
             height: size[1],
             depth_or_array_layers: 1,
         };
-        let texture = |label: &str, format: wgpu::TextureFormat, samples: u32, usage: wgpu::TextureUsages| {
-            device.create_texture(&wgpu::TextureDescriptor {
-                label: Some(label),
-                size: extent,
-                mip_level_count: 1,
-                sample_count: samples,
-                dimension: wgpu::TextureDimension::D2,
-                format,
-                usage,
-                view_formats: &[],
-            })
-        };
+        let texture =
+            |label: &str, format: wgpu::TextureFormat, samples: u32, usage: wgpu::TextureUsages| {
+                device.create_texture(&wgpu::TextureDescriptor {
+                    label: Some(label),
+                    size: extent,
+                    mip_level_count: 1,
+                    sample_count: samples,
+                    dimension: wgpu::TextureDimension::D2,
+                    format,
+                    usage,
+                    view_formats: &[],
+                })
+            };
         let color = texture(
             "scene colour",
             format,
@@ -343,11 +421,21 @@ impl SceneTarget {
                 | wgpu::TextureUsages::TEXTURE_BINDING,
         );
         let msaa = (sample_count > 1).then(|| {
-            texture("scene colour (msaa)", format, sample_count, wgpu::TextureUsages::RENDER_ATTACHMENT)
-                .create_view(&wgpu::TextureViewDescriptor::default())
+            texture(
+                "scene colour (msaa)",
+                format,
+                sample_count,
+                wgpu::TextureUsages::RENDER_ATTACHMENT,
+            )
+            .create_view(&wgpu::TextureViewDescriptor::default())
         });
-        let depth = texture("scene depth", DEPTH_FORMAT, sample_count.max(1), wgpu::TextureUsages::RENDER_ATTACHMENT)
-            .create_view(&wgpu::TextureViewDescriptor::default());
+        let depth = texture(
+            "scene depth",
+            DEPTH_FORMAT,
+            sample_count.max(1),
+            wgpu::TextureUsages::RENDER_ATTACHMENT,
+        )
+        .create_view(&wgpu::TextureViewDescriptor::default());
         let color_view = color.create_view(&wgpu::TextureViewDescriptor::default());
         Self {
             size,
@@ -395,7 +483,11 @@ impl SceneTarget {
                 resolve_target,
                 ops: wgpu::Operations {
                     load: wgpu::LoadOp::Clear(renderer.clear_color()),
-                    store: if self.msaa.is_some() { wgpu::StoreOp::Discard } else { wgpu::StoreOp::Store },
+                    store: if self.msaa.is_some() {
+                        wgpu::StoreOp::Discard
+                    } else {
+                        wgpu::StoreOp::Store
+                    },
                 },
             })],
             depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {

@@ -10,7 +10,7 @@ pub const MAX_PATH_POINTS: usize = 4096;
 /// Colour of the reference path (gamma-space RGBA).
 pub const REFERENCE_COLOR: [f32; 4] = [0.45, 0.72, 1.0, 1.0];
 /// Colour of the ghost (second run) path and vehicle.
-pub const GHOST_COLOR: [f32; 4] = [0.85, 0.85, 0.9, 0.38];
+pub const GHOST_COLOR: [f32; 4] = [0.8, 0.8, 0.88, 0.3];
 /// Colour of the disturbance-force arrow.
 pub const DISTURBANCE_COLOR: [f32; 4] = [1.0, 0.3, 0.85, 1.0];
 /// Colour of the start marker.
@@ -30,7 +30,11 @@ pub fn error_colormap(t: f32) -> [f32; 4] {
         [0.98, 0.50, 0.10],
         [0.90, 0.15, 0.12],
     ];
-    let t = if t.is_finite() { t.clamp(0.0, 1.0) } else { 1.0 };
+    let t = if t.is_finite() {
+        t.clamp(0.0, 1.0)
+    } else {
+        1.0
+    };
     let x = t * (STOPS.len() - 1) as f32;
     let i = (x.floor() as usize).min(STOPS.len() - 2);
     let f = x - i as f32;
@@ -45,7 +49,11 @@ pub fn error_colormap(t: f32) -> [f32; 4] {
 
 /// The colour of a rotor disc for a PWM duty `u` in [0, 1]: dark grey (idle) to orange (full).
 pub fn pwm_colormap(u: f32) -> [f32; 4] {
-    let u = if u.is_finite() { u.clamp(0.0, 1.0) } else { 0.0 };
+    let u = if u.is_finite() {
+        u.clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
     let lo = [0.30, 0.32, 0.36];
     let hi = [1.0, 0.62, 0.12];
     [
@@ -215,7 +223,9 @@ impl SceneFrame {
             let shown = &rec.samples[..=last];
             for i in decimated_indices(shown.len(), MAX_PATH_POINTS) {
                 frame.flown_path.push(to_f32(&shown[i].position));
-                frame.flown_error.push(shown[i].position_error_norm() as f32);
+                frame
+                    .flown_error
+                    .push(shown[i].position_error_norm() as f32);
             }
             frame.vehicle = pose_of(rec, last);
             frame.disturbance_force = Some(to_f32(&rec.samples[last].d_p));
@@ -223,6 +233,17 @@ impl SceneFrame {
         let bounds = frame.bounds();
         let diag = bounds.diagonal().max(0.1);
         frame.style.reference_dash = 0.015 * diag;
+        // Vehicle 1x to 3x life size, about 8 % of the scene; the largest force arrow 15 %.
+        frame.style.vehicle_scale = (0.08 * diag / frame.style.arm_length).clamp(1.0, 3.0);
+        let max_force = rec
+            .samples
+            .iter()
+            .map(|s| (s.d_p[0].powi(2) + s.d_p[1].powi(2) + s.d_p[2].powi(2)).sqrt() as f32)
+            .filter(|f| f.is_finite())
+            .fold(0.0f32, f32::max);
+        if max_force > 1e-6 {
+            frame.style.force_scale = 0.15 * diag / max_force;
+        }
         let radius = 0.012 * diag;
         if let Some(first) = rec.samples.first() {
             frame.markers.push(Marker {
@@ -275,7 +296,11 @@ impl SceneFrame {
                 b.include(*p);
             }
         }
-        for v in self.vehicle.iter().chain(self.ghost.iter().filter_map(|g| g.vehicle.as_ref())) {
+        for v in self
+            .vehicle
+            .iter()
+            .chain(self.ghost.iter().filter_map(|g| g.vehicle.as_ref()))
+        {
             b.include(v.position);
         }
         for m in &self.markers {
@@ -323,6 +348,9 @@ mod tests {
         let last = f.flown_path.last().expect("path");
         assert!((last[0] - 3.0).abs() < 1e-4);
         assert!(f.vehicle.is_some());
-        assert_eq!(SceneFrame::from_recording(&Recording::default(), None, &[]).vehicle, None);
+        assert_eq!(
+            SceneFrame::from_recording(&Recording::default(), None, &[]).vehicle,
+            None
+        );
     }
 }

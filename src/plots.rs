@@ -170,6 +170,7 @@ fn dotted<'f>(name: impl Into<String>, k: usize, get: impl Fn(&Sample) -> f64 + 
     }
 }
 
+#[allow(clippy::too_many_arguments)] // one private helper behind the public `*_plot_ui` functions
 fn plot_signals(
     ui: &mut egui::Ui,
     id: &str,
@@ -212,7 +213,8 @@ fn plot_signals(
             if let (true, Some((g, r))) = (s.ghosted, &ghost_range) {
                 let points = decimated_series(g, r.clone(), max, &s.get);
                 plot_ui.line(
-                    Line::new(format!("{} (ghost)", s.name), points)
+                    // One legend entry for the whole ghost run.
+                    Line::new("ghost run", points)
                         .color(s.color.gamma_multiply(0.7))
                         .style(LineStyle::dashed_loose()),
                 );
@@ -290,12 +292,10 @@ const XYZ: [&str; 3] = ["x", "y", "z"];
 /// Disturbance force d_p and its observer estimate (eq. 70).
 pub fn disturbance_force_plot_ui(ui: &mut egui::Ui, rec: &Recording, opts: &PlotOptions<'_>) {
     let mut signals = Vec::new();
-    for k in 0..3 {
-        signals.push(solid(format!("d_p,{}", XYZ[k]), k, move |s: &Sample| {
-            s.d_p[k]
-        }));
+    for (k, axis) in XYZ.iter().enumerate() {
+        signals.push(solid(format!("d_p,{axis}"), k, move |s: &Sample| s.d_p[k]));
         signals.push(dotted(
-            format!("d̂_p,{} (estimate)", XYZ[k]),
+            format!("d̂_p,{axis} (estimate)"),
             k,
             move |s: &Sample| s.d_p_hat[k],
         ));
@@ -315,12 +315,10 @@ pub fn disturbance_force_plot_ui(ui: &mut egui::Ui, rec: &Recording, opts: &Plot
 /// Disturbance torque d_a and its observer estimate (eq. 83).
 pub fn disturbance_torque_plot_ui(ui: &mut egui::Ui, rec: &Recording, opts: &PlotOptions<'_>) {
     let mut signals = Vec::new();
-    for k in 0..3 {
-        signals.push(solid(format!("d_a,{}", XYZ[k]), k, move |s: &Sample| {
-            s.d_a[k]
-        }));
+    for (k, axis) in XYZ.iter().enumerate() {
+        signals.push(solid(format!("d_a,{axis}"), k, move |s: &Sample| s.d_a[k]));
         signals.push(dotted(
-            format!("d̂_a,{} (estimate)", XYZ[k]),
+            format!("d̂_a,{axis} (estimate)"),
             k,
             move |s: &Sample| s.d_a_hat[k],
         ));
@@ -340,9 +338,9 @@ pub fn disturbance_torque_plot_ui(ui: &mut egui::Ui, rec: &Recording, opts: &Plo
 /// Position P and reference P_d.
 pub fn position_plot_ui(ui: &mut egui::Ui, rec: &Recording, opts: &PlotOptions<'_>) {
     let mut signals = Vec::new();
-    for k in 0..3 {
-        signals.push(solid(XYZ[k], k, move |s: &Sample| s.position[k]));
-        signals.push(dotted(format!("{}_d", XYZ[k]), k, move |s: &Sample| {
+    for (k, axis) in XYZ.iter().enumerate() {
+        signals.push(solid(*axis, k, move |s: &Sample| s.position[k]));
+        signals.push(dotted(format!("{axis}_d"), k, move |s: &Sample| {
             s.position_ref[k]
         }));
     }
@@ -362,11 +360,11 @@ pub fn position_plot_ui(ui: &mut egui::Ui, rec: &Recording, opts: &PlotOptions<'
 pub fn attitude_plot_ui(ui: &mut egui::Ui, rec: &Recording, opts: &PlotOptions<'_>) {
     const NAMES: [&str; 3] = ["φ", "θ", "ψ"];
     let mut signals = Vec::new();
-    for k in 0..3 {
-        signals.push(solid(NAMES[k], k, move |s: &Sample| {
+    for (k, name) in NAMES.iter().enumerate() {
+        signals.push(solid(*name, k, move |s: &Sample| {
             s.attitude[k].to_degrees()
         }));
-        signals.push(dotted(format!("{}_d", NAMES[k]), k, move |s: &Sample| {
+        signals.push(dotted(format!("{name}_d"), k, move |s: &Sample| {
             s.attitude_ref[k].to_degrees()
         }));
     }

@@ -26,9 +26,9 @@ impl Bounds3 {
     /// Grows the box to contain `p` (non-finite points are ignored).
     pub fn include(&mut self, p: [f32; 3]) {
         if p.iter().all(|v| v.is_finite()) {
-            for k in 0..3 {
-                self.min[k] = self.min[k].min(p[k]);
-                self.max[k] = self.max[k].max(p[k]);
+            for (k, v) in p.iter().enumerate() {
+                self.min[k] = self.min[k].min(*v);
+                self.max[k] = self.max[k].max(*v);
             }
         }
     }

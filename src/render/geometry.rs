@@ -73,7 +73,7 @@ pub fn rotor_direction_body(i: usize) -> Vec3 {
 
 /// Whether rotor `i` (0-based) spins clockwise seen from above (rotors 1 and 3).
 pub fn rotor_spins_clockwise(i: usize) -> bool {
-    i % 2 == 0
+    i.is_multiple_of(2)
 }
 
 /// Projects world points to pixels (to thin polylines to segments of about a pixel or more).

@@ -12,3 +12,8 @@ pub mod reference;
 pub mod scenario;
 pub mod sim;
 pub mod telemetry;
+
+#[cfg(feature = "gui")]
+pub mod plots;
+#[cfg(feature = "gui")]
+pub mod render;

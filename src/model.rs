@@ -6,12 +6,13 @@
 //!
 //! ```text
 //!                +x_B
-//!             (1) CW
+//!             (3) CW
 //!               |
 //!  +y_B (2) CCW-+- (4) CCW
 //!               |
-//!             (3) CW
+//!             (1) CW
 //! ```
+//! With z up and tau = r x F, eq. 11's signs put rotor 1 on -x_B, 3 on +x_B, 2 on +y_B, 4 on -y_B.
 //! tau_x = K_t l (u2 - u4), tau_y = K_t l (u1 - u3), tau_z = K_o (u1 - u2 + u3 - u4).
 
 use nalgebra::{Matrix3, Matrix4, Vector3, Vector4};

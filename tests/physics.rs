@@ -117,6 +117,25 @@ fn mixer_and_its_inverse_are_identity() {
     let pitch = v.wrench_from_pwm(&(base + Vector4::new(0.1, 0.0, 0.0, 0.0)));
     assert!(pitch.torque[1] > 0.0 && pitch.torque[0].abs() < 1e-15 && pitch.torque[2] > 0.0);
     assert!(m.try_inverse().is_some());
+    // The documented placement (rotor 1 on -x, 2 on +y, 3 on +x, 4 on -y, z up) gives eq. 11 by
+    // tau = r x F for the thrust part.
+    let arms = [
+        Vector3::new(-1.0, 0.0, 0.0),
+        Vector3::y(),
+        Vector3::x(),
+        Vector3::new(0.0, -1.0, 0.0),
+    ];
+    for (i, arm) in arms.iter().enumerate() {
+        let mut pwm = Vector4::zeros();
+        pwm[i] = 0.5;
+        let w = v.wrench_from_pwm(&pwm);
+        let r_cross_f = (arm * v.arm_length).cross(&Vector3::new(0.0, 0.0, v.k_t * 0.5));
+        assert!(
+            (w.torque.xy() - r_cross_f.xy()).norm() < 1e-12,
+            "rotor {}",
+            i + 1
+        );
+    }
 }
 
 #[test]

@@ -74,6 +74,9 @@ pub enum Command {
     Compare(CompareArgs),
     /// Time the paper's tracking run and learning phase (release build, one thread).
     Bench(BenchArgs),
+    /// Regenerate the paper's figures 3-16 as PNG (offscreen, no display) with an index.
+    #[cfg(feature = "gui")]
+    Figures(FiguresArgs),
     /// List the built-in scenarios, or print one as TOML.
     Scenarios {
         /// Print this built-in scenario's TOML.
@@ -125,6 +128,18 @@ pub struct CompareArgs {
     pub common: CommonArgs,
 }
 
+/// `quadsim figures`.
+#[cfg(feature = "gui")]
+#[derive(Args, Debug)]
+pub struct FiguresArgs {
+    /// Output folder.
+    #[arg(long, default_value = "figures")]
+    pub out: PathBuf,
+    /// No progress bar.
+    #[arg(long, short)]
+    pub quiet: bool,
+}
+
 /// `quadsim bench`.
 #[derive(Args, Debug)]
 pub struct BenchArgs {
@@ -140,8 +155,63 @@ pub fn dispatch(cli: Cli) -> Result<(), CliError> {
         Command::Learn(a) => learn(&a),
         Command::Compare(a) => compare(&a.common),
         Command::Bench(a) => bench(&a),
+        #[cfg(feature = "gui")]
+        Command::Figures(a) => figures(&a),
         Command::Scenarios { name } => scenarios(name.as_deref()),
     }
+}
+
+/// Exit code when no graphics adapter is available.
+#[cfg(feature = "gui")]
+pub const EXIT_NO_ADAPTER: u8 = quadsim::render::offscreen::EXIT_NO_ADAPTER as u8;
+
+#[cfg(feature = "gui")]
+impl From<quadsim::render::RenderError> for CliError {
+    fn from(e: quadsim::render::RenderError) -> Self {
+        let code = match e {
+            quadsim::render::RenderError::NoAdapter { .. } => EXIT_NO_ADAPTER,
+            _ => EXIT_INPUT,
+        };
+        Self {
+            code,
+            message: e.to_string(),
+        }
+    }
+}
+
+#[cfg(feature = "gui")]
+impl From<quadsim::figures::FiguresError> for CliError {
+    fn from(e: quadsim::figures::FiguresError) -> Self {
+        match e {
+            quadsim::figures::FiguresError::Render(r) => r.into(),
+            quadsim::figures::FiguresError::Sim(s) => s.into(),
+            other => Self::input(other.to_string()),
+        }
+    }
+}
+
+#[cfg(feature = "gui")]
+fn figures(args: &FiguresArgs) -> Result<(), CliError> {
+    use quadsim::render::offscreen::GpuContext;
+    // Ask for the adapter first: without one there is no point in simulating.
+    let gpu = GpuContext::new()?;
+    let pb = progress_bar(args.quiet, 100.0, "figures");
+    let runs = quadsim::figures::paper_runs(|label, f| {
+        pb.set_position((f * 900.0).round() as u64);
+        pb.set_message(label.to_string());
+    })?;
+    let written = quadsim::figures::write_figures(&gpu, &runs, &args.out, |done, total| {
+        pb.set_position(900 + (100 * done / total.max(1)) as u64);
+        pb.set_message(format!("figure {done}/{total}"));
+    })?;
+    pb.finish_and_clear();
+    if !args.quiet {
+        for f in &written {
+            println!("Fig. {:>2}: {}", f.spec.number, f.path.display());
+        }
+        println!("index: {}", args.out.join("index.md").display());
+    }
+    Ok(())
 }
 
 fn load(common: &CommonArgs, default: &str) -> Result<Scenario, CliError> {

@@ -4,4 +4,10 @@
 //! Data flows one way (see `ARCHITECTURE.md`):
 //! scenario -> simulation (model, reference, disturbance, control) -> telemetry -> views.
 
+pub mod share;
 pub mod telemetry;
+pub mod web_state;
+
+/// The browser entry point (`scripts/build-web.sh` builds it).
+#[cfg(all(target_arch = "wasm32", feature = "gui"))]
+pub mod web;

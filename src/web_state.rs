@@ -1,0 +1,135 @@
+//! The state the app publishes for browser tests, as `window.__quadsim`, once per frame.
+//!
+//! egui draws everything into one canvas, so a browser test has no DOM to query: it reads this
+//! object instead, and clicks at the screen rectangles of the controls it names. The types compile
+//! on every target so the app fills them the same way natively and on the web;
+//! [`PublishedState::publish`] only does something on wasm32.
+//!
+//! The contract (JSON, read by `tests/web/web.test.mjs`):
+//!
+//! ```text
+//! window.__quadsim = {
+//!   frame: 123,                       // frames drawn since start
+//!   t: 4.25,                          // simulated time, s
+//!   running: true,                    // false while paused or after the run ended
+//!   observers_enabled: true,          // both disturbance observers on
+//!   metrics: { position_rms_steady: 0.01, position_err_norm: 0.02, ... },  // numbers (null = NaN)
+//!   error: null,                      // or the message shown for a bad link / failed load
+//!   scenario_name: "default",
+//!   link: "http://host/?s=v1.…",      // what "copy link" copies
+//!   backend: "webgl" | "webgpu" | "",  // the wgpu backend in use
+//!   path_colors: [[255,140,0], ...],  // sRGB colours the 3D view draws the paths in
+//!   controls: {                       // CSS pixels relative to the canvas' top-left corner
+//!     play_pause: {x, y, w, h}, observers_toggle: {...}, reset: {...}, copy_link: {...},
+//!     view_3d: {...}                  // the 3D view's rectangle
+//!   }
+//! }
+//! ```
+
+use std::collections::BTreeMap;
+
+use serde::Serialize;
+
+/// A control's screen rectangle in CSS pixels, relative to the canvas' top-left corner.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct CssRect {
+    pub x: f32,
+    pub y: f32,
+    pub w: f32,
+    pub h: f32,
+}
+
+#[cfg(feature = "gui")]
+impl CssRect {
+    /// Converts a rectangle in egui points to CSS pixels (`zoom_factor` is `ctx.zoom_factor()`:
+    /// one egui point is `zoom_factor` CSS pixels on the web).
+    pub fn from_egui(rect: eframe::egui::Rect, zoom_factor: f32) -> Self {
+        Self {
+            x: rect.min.x * zoom_factor,
+            y: rect.min.y * zoom_factor,
+            w: rect.width() * zoom_factor,
+            h: rect.height() * zoom_factor,
+        }
+    }
+}
+
+/// The screen rectangles of the controls a browser test clicks. `None` while not on screen.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct PublishedControls {
+    pub play_pause: Option<CssRect>,
+    pub observers_toggle: Option<CssRect>,
+    pub reset: Option<CssRect>,
+    pub copy_link: Option<CssRect>,
+    pub view_3d: Option<CssRect>,
+}
+
+/// Everything `window.__quadsim` holds; see the module documentation for the JSON shape.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct PublishedState {
+    pub frame: u64,
+    pub t: f64,
+    pub running: bool,
+    pub observers_enabled: bool,
+    /// Run metrics by name; serde_json writes each `f64` in its shortest exact form, so the page
+    /// reads the very same bits (NaN and infinities become `null`).
+    pub metrics: BTreeMap<String, f64>,
+    pub error: Option<String>,
+    pub scenario_name: String,
+    pub link: String,
+    pub backend: String,
+    /// sRGB colours the 3D view draws the paths in (the screenshot test looks for them).
+    pub path_colors: Vec<[u8; 3]>,
+    pub controls: PublishedControls,
+}
+
+impl PublishedState {
+    /// The JSON text of the state.
+    pub fn to_json(&self) -> String {
+        // Serialising these plain types cannot fail (string keys, no custom Serialize impls).
+        serde_json::to_string(self).unwrap_or_else(|e| format!("{{\"error\":{:?}}}", e.to_string()))
+    }
+
+    /// Sets `window.__quadsim` to this state (wasm32); does nothing natively.
+    pub fn publish(&self) {
+        #[cfg(all(target_arch = "wasm32", feature = "gui"))]
+        crate::web::publish_state(&self.to_json());
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn json_has_the_contract_shape() {
+        let mut state = PublishedState {
+            t: 1.5,
+            running: true,
+            ..Default::default()
+        };
+        state
+            .metrics
+            .insert("position_rms_steady".into(), 0.1 + 0.2);
+        state.metrics.insert("position_err_norm".into(), f64::NAN);
+        state.controls.play_pause = Some(CssRect {
+            x: 1.0,
+            y: 2.0,
+            w: 3.0,
+            h: 4.0,
+        });
+        let value: serde_json::Value = serde_json::from_str(&state.to_json()).unwrap();
+        assert_eq!(value["t"], 1.5);
+        assert_eq!(value["running"], true);
+        assert_eq!(value["error"], serde_json::Value::Null);
+        assert_eq!(
+            value["metrics"]["position_rms_steady"].as_f64(),
+            Some(0.1 + 0.2)
+        );
+        assert_eq!(
+            value["metrics"]["position_err_norm"],
+            serde_json::Value::Null
+        );
+        assert_eq!(value["controls"]["play_pause"]["h"], 4.0);
+        assert_eq!(value["controls"]["reset"], serde_json::Value::Null);
+    }
+}

@@ -1,0 +1,311 @@
+//! The browser entry point (wasm32 only): starts the eframe app on the page's canvas.
+//!
+//! `assets/web/index.html` loads the wasm-bindgen output and calls [`start`] with the canvas id.
+//! Start-up failures are written into the page's `#quadsim_error` box (and returned to the page's
+//! script, which does the same); a bad scenario link is shown in `#quadsim_notice` and the default
+//! scenario runs instead. Everything here is non-blocking: no threads, no `std::fs`, no
+//! `std::time::Instant` (see `web-time`).
+//!
+//! Page contract (ids in `index.html`): `quadsim_canvas`, `quadsim_loading`, `quadsim_error`,
+//! `quadsim_notice`. Query flags: `?webgl` forces WebGL2, `s=v1.…` carries a scenario
+//! ([`crate::share`]).
+
+mod placeholder_app;
+
+use std::cell::{Cell, RefCell};
+use std::rc::Rc;
+
+use wasm_bindgen::JsCast as _;
+use wasm_bindgen::prelude::*;
+
+pub use placeholder_app::PlaceholderWebApp;
+
+/// What the page's URL asks the app to start with.
+#[derive(Clone, Debug, Default)]
+pub struct WebStart {
+    /// The page's URL (`window.location.href`), to build share links from.
+    pub page_url: String,
+    /// The shared scenario's TOML text, when the link carries a valid one.
+    pub scenario_toml: Option<String>,
+    /// Why the link's scenario was not used (shown in the page; the default scenario runs).
+    pub link_error: Option<String>,
+    /// Whether `?webgl` forced the WebGL2 backend.
+    pub force_webgl: bool,
+}
+
+impl WebStart {
+    /// Reads the start-up request from a page URL. Never fails: a bad scenario parameter becomes
+    /// [`Self::link_error`].
+    pub fn from_url(page_url: &str) -> Self {
+        let (scenario_toml, link_error) = match crate::share::scenario_param_from_url(page_url) {
+            Ok(toml) => (toml, None),
+            Err(e) => (
+                None,
+                Some(format!(
+                    "This link's scenario could not be read: {e}. Running the default scenario instead."
+                )),
+            ),
+        };
+        Self {
+            page_url: page_url.to_owned(),
+            scenario_toml,
+            link_error,
+            force_webgl: crate::share::url_has_flag(page_url, "webgl"),
+        }
+    }
+}
+
+/// A running app on the page; the page's script keeps it to check for panics.
+#[wasm_bindgen]
+pub struct WebHandle {
+    runner: eframe::WebRunner,
+}
+
+#[wasm_bindgen]
+impl WebHandle {
+    /// Whether the app has panicked (it is then stopped).
+    pub fn has_panicked(&self) -> bool {
+        self.runner.has_panicked()
+    }
+
+    /// The panic message, if the app has panicked.
+    pub fn panic_message(&self) -> Option<String> {
+        self.runner.panic_summary().map(|s| s.message())
+    }
+
+    /// Stops the app and removes its event handlers.
+    pub fn destroy(&self) {
+        self.runner.destroy();
+    }
+}
+
+/// Starts the app on the canvas with id `canvas_id`. Resolves once the app runs; on failure, the
+/// message is shown in the page's error box and the promise rejects with it.
+#[wasm_bindgen]
+pub async fn start(canvas_id: String) -> Result<WebHandle, JsValue> {
+    // Rust `log` records go to the browser console (errors as `console.error`).
+    let _ = eframe::WebLogger::init(log::LevelFilter::Info);
+    match start_inner(&canvas_id).await {
+        Ok(handle) => {
+            set_loading(false);
+            Ok(handle)
+        }
+        Err(message) => {
+            set_loading(false);
+            show_error(&message);
+            Err(JsValue::from_str(&message))
+        }
+    }
+}
+
+async fn start_inner(canvas_id: &str) -> Result<WebHandle, String> {
+    let window = web_sys::window().ok_or("no `window` (not running in a browser page?)")?;
+    let document = window.document().ok_or("the page has no document")?;
+    let canvas = document
+        .get_element_by_id(canvas_id)
+        .ok_or_else(|| format!("the page has no element with id `{canvas_id}`"))?
+        .dyn_into::<web_sys::HtmlCanvasElement>()
+        .map_err(|_| format!("the element `{canvas_id}` is not a <canvas>"))?;
+    let page_url = window
+        .location()
+        .href()
+        .map_err(|e| format!("cannot read the page URL: {}", js_error_text(&e)))?;
+
+    let start = WebStart::from_url(&page_url);
+    if let Some(message) = &start.link_error {
+        log::warn!("{message}");
+        show_notice(message);
+    }
+
+    let mut options = eframe::WebOptions::default();
+    if start.force_webgl
+        && let eframe::egui_wgpu::WgpuSetup::CreateNew(create) =
+            &mut options.wgpu_options.wgpu_setup
+    {
+        create.instance_descriptor.backends = eframe::wgpu::Backends::GL;
+    }
+
+    let runner = eframe::WebRunner::new();
+    runner
+        .start(
+            canvas,
+            options,
+            Box::new(move |cc| Ok(Box::new(PlaceholderWebApp::new(cc, start)))),
+        )
+        .await
+        .map_err(|e| format!("the app could not start: {}", js_error_text(&e)))?;
+    Ok(WebHandle { runner })
+}
+
+thread_local! {
+    static FIRST_FRAME_PUBLISHED: Cell<bool> = const { Cell::new(false) };
+}
+
+/// Sets `window.__quadsim = JSON.parse(json)`; the app calls it once per frame (see
+/// [`crate::web_state`]). On the first call it also records `window.__quadsim_first_frame_ms`
+/// (milliseconds since navigation start) and hides the loading indicator.
+pub fn publish_state(json: &str) {
+    let Some(window) = web_sys::window() else {
+        return;
+    };
+    match js_sys::JSON::parse(json) {
+        Ok(value) => {
+            let _ = js_sys::Reflect::set(&window, &JsValue::from_str("__quadsim"), &value);
+        }
+        Err(e) => log::warn!("state not published: {}", js_error_text(&e)),
+    }
+    if !FIRST_FRAME_PUBLISHED.replace(true) {
+        if let Some(performance) = window.performance() {
+            let now = JsValue::from_f64(performance.now());
+            let _ = js_sys::Reflect::set(
+                &window,
+                &JsValue::from_str("__quadsim_first_frame_ms"),
+                &now,
+            );
+        }
+        set_loading(false);
+    }
+}
+
+/// Shows the loading indicator (`#quadsim_loading`) or hides it.
+fn set_loading(visible: bool) {
+    if let Some(element) = element_by_id("quadsim_loading") {
+        let _ = element
+            .style()
+            .set_property("display", if visible { "flex" } else { "none" });
+    }
+}
+
+/// Writes a fatal start-up error into the page's error box (`#quadsim_error`) and shows it.
+pub fn show_error(message: &str) {
+    log::error!("{message}");
+    if let Some(element) = element_by_id("quadsim_error") {
+        element.set_text_content(Some(message));
+        let _ = element.style().set_property("display", "block");
+    }
+}
+
+/// Shows a non-fatal message (a bad link, say) in the page's notice bar (`#quadsim_notice`).
+pub fn show_notice(message: &str) {
+    if let Some(element) = element_by_id("quadsim_notice") {
+        element.set_text_content(Some(message));
+        let _ = element.style().set_property("display", "block");
+    }
+}
+
+fn element_by_id(id: &str) -> Option<web_sys::HtmlElement> {
+    web_sys::window()?
+        .document()?
+        .get_element_by_id(id)?
+        .dyn_into::<web_sys::HtmlElement>()
+        .ok()
+}
+
+/// A JS error value as text (its `message` where it has one).
+fn js_error_text(value: &JsValue) -> String {
+    if let Some(error) = value.dyn_ref::<js_sys::Error>() {
+        return String::from(error.message());
+    }
+    value.as_string().unwrap_or_else(|| format!("{value:?}"))
+}
+
+/// Offers `text` to the user as a download named `file_name` (a scenario, a recording).
+pub fn download_text(file_name: &str, mime: &str, text: &str) -> Result<(), String> {
+    let parts = js_sys::Array::of1(&JsValue::from_str(text));
+    let options = web_sys::BlobPropertyBag::new();
+    options.set_type(mime);
+    let blob = web_sys::Blob::new_with_str_sequence_and_options(&parts, &options)
+        .map_err(|e| format!("cannot make the download: {}", js_error_text(&e)))?;
+    let url = web_sys::Url::create_object_url_with_blob(&blob)
+        .map_err(|e| format!("cannot make the download: {}", js_error_text(&e)))?;
+    let result = (|| {
+        let document = web_sys::window()
+            .and_then(|w| w.document())
+            .ok_or("no document")?;
+        let anchor = document
+            .create_element("a")
+            .map_err(|e| js_error_text(&e))?
+            .dyn_into::<web_sys::HtmlAnchorElement>()
+            .map_err(|_| "cannot create a link element")?;
+        anchor.set_href(&url);
+        anchor.set_download(file_name);
+        anchor.click();
+        Ok::<(), String>(())
+    })();
+    let _ = web_sys::Url::revoke_object_url(&url);
+    result
+}
+
+/// A text file the user picked through the browser's file dialog.
+#[derive(Clone, Debug)]
+pub struct UploadedFile {
+    pub name: String,
+    pub text: String,
+}
+
+/// The answer to [`pick_text_file`], filled in later (never blocks): poll it each frame.
+#[derive(Clone, Default)]
+pub struct PendingUpload(Rc<RefCell<Option<Result<UploadedFile, String>>>>);
+
+impl PendingUpload {
+    /// The picked file once read, or why it could not be; `None` while waiting (or if the user
+    /// cancelled the dialog).
+    pub fn take(&self) -> Option<Result<UploadedFile, String>> {
+        self.0.borrow_mut().take()
+    }
+}
+
+/// Largest file [`pick_text_file`] reads, bytes.
+pub const MAX_UPLOAD_BYTES: f64 = 32.0 * 1024.0 * 1024.0;
+
+/// Opens the browser's file dialog for a text file (`accept` like ".toml"); the file's text
+/// arrives in the returned [`PendingUpload`] and a repaint of `ctx` is requested then. Call it
+/// from a click handler (browsers open the dialog only right after a user gesture).
+pub fn pick_text_file(accept: &str, ctx: &eframe::egui::Context) -> Result<PendingUpload, String> {
+    let document = web_sys::window()
+        .and_then(|w| w.document())
+        .ok_or("no document")?;
+    let input = document
+        .create_element("input")
+        .map_err(|e| js_error_text(&e))?
+        .dyn_into::<web_sys::HtmlInputElement>()
+        .map_err(|_| "cannot create a file input")?;
+    input.set_type("file");
+    input.set_accept(accept);
+    let pending = PendingUpload::default();
+    let slot = pending.0.clone();
+    let ctx = ctx.clone();
+    let input_in_handler = input.clone();
+    let on_change = Closure::once_into_js(move || {
+        let Some(file) = input_in_handler.files().and_then(|files| files.get(0)) else {
+            return;
+        };
+        if file.size() > MAX_UPLOAD_BYTES {
+            *slot.borrow_mut() = Some(Err(format!(
+                "{} is too large ({} bytes)",
+                file.name(),
+                file.size()
+            )));
+            ctx.request_repaint();
+            return;
+        }
+        wasm_bindgen_futures::spawn_local(async move {
+            let result = wasm_bindgen_futures::JsFuture::from(file.text())
+                .await
+                .map_err(|e| format!("cannot read {}: {}", file.name(), js_error_text(&e)))
+                .and_then(|text| {
+                    text.as_string()
+                        .ok_or_else(|| format!("{} is not text", file.name()))
+                })
+                .map(|text| UploadedFile {
+                    name: file.name(),
+                    text,
+                });
+            *slot.borrow_mut() = Some(result);
+            ctx.request_repaint();
+        });
+    });
+    input.set_onchange(Some(on_change.unchecked_ref()));
+    input.click();
+    Ok(pending)
+}

@@ -1,0 +1,208 @@
+// Browser tests of the quadsim WASM demo (issue 5). Run after scripts/build-web.sh:
+//
+//   npm ci --prefix tests/web && node --test tests/web/        (or: npm test --prefix tests/web)
+//
+// They drive Debian's chromium (/usr/bin/chromium, override with CHROMIUM=) through
+// playwright-core, against dist/web (override with QUADSIM_SITE_DIR=) served on 127.0.0.1 at a free
+// port by the test itself. Pages are opened with `?webgl` (headless WebGPU renders blank here).
+//
+// The app publishes its state every frame (src/web_state.rs); the tests read it and click at the
+// rectangles it publishes:
+//
+//   window.__quadsim = {
+//     frame: number,              // frames drawn since start
+//     t: number,                  // simulated time, s
+//     running: boolean,           // false while paused or once the run has ended
+//     observers_enabled: boolean, // both disturbance observers on
+//     metrics: { position_err_norm: number, position_rms_steady: number|null, ... },
+//     error: string|null,         // message shown for a bad link (the default scenario then runs)
+//     scenario_name: string,      // `name` of the scenario running
+//     link: string,               // the share link of the scenario running ("copy link" copies it)
+//     backend: string,            // wgpu backend: "gl" (WebGL2) or "webgpu"
+//     path_colors: [[r,g,b], ...],// sRGB colours the 3D view draws the paths in
+//     controls: {                 // CSS pixels relative to the canvas' top-left corner
+//       play_pause: {x,y,w,h}, observers_toggle: {x,y,w,h}, reset: {x,y,w,h},
+//       copy_link: {x,y,w,h}, view_3d: {x,y,w,h}
+//     }
+//   }
+//   window.__quadsim_first_frame_ms = performance.now() at the first published frame.
+//
+// Page elements: #quadsim_error (fatal start-up error), #quadsim_notice (bad link, non-fatal).
+// Tunables: QUADSIM_ERR_BOUND (m, default 0.2), QUADSIM_BIN (native quadsim binary: when set, the
+// custom-link test also runs `$QUADSIM_BIN run --url <link> --json` and compares its `metrics`).
+
+import { test, before, after } from 'node:test';
+import assert from 'node:assert/strict';
+import { execFileSync } from 'node:child_process';
+import {
+  startStaticServer, launchBrowser, openPage, state, waitForState, waitFrames, clickControl,
+  scenarioFromLink, linkForScenario, countColours,
+} from './harness.mjs';
+
+const ERR_BOUND = Number(process.env.QUADSIM_ERR_BOUND ?? 0.2);
+const LONG = 120_000;
+
+let server;
+let browser;
+
+before(async () => {
+  server = await startStaticServer();
+  browser = await launchBrowser();
+});
+
+after(async () => {
+  await browser?.close();
+  await server?.close();
+});
+
+/** Opens a page, runs `body(page)`, then checks that no page or console error happened. */
+async function withPage(url, body) {
+  const page = await openPage(browser.context, url);
+  try {
+    await body(page);
+    assert.deepEqual(page.problems, [], 'page errors or console errors');
+  } finally {
+    await page.close();
+  }
+}
+
+const visibleText = (page, selector) =>
+  page.evaluate((sel) => {
+    const el = document.querySelector(sel);
+    return el && getComputedStyle(el).display !== 'none' ? el.textContent : null;
+  }, selector);
+
+/**
+ * Makes a custom scenario out of the default one's TOML: a new `name` and a short `duration`, so
+ * the run ends within the test. Adapt here if the scenario format names these differently.
+ */
+function customScenario(defaultToml) {
+  let toml = defaultToml;
+  const set = (key, value) => {
+    const re = new RegExp(`^${key}\\s*=.*$`, 'm');
+    toml = re.test(toml) ? toml.replace(re, `${key} = ${value}`) : `${key} = ${value}\n${toml}`;
+  };
+  set('name', '"web-test-custom"');
+  set('duration', '3.0');
+  return toml;
+}
+
+test('the page loads with the default backend and draws frames', { timeout: LONG }, async () => {
+  await withPage(server.url, async (page) => {
+    const s = await waitForState(page, (s) => s.frame >= 3);
+    assert.equal(await visibleText(page, '#quadsim_error'), null);
+    assert.equal(await visibleText(page, '#quadsim_loading'), null, 'loading indicator hidden');
+    assert.equal(s.error, null);
+    assert.ok(['gl', 'webgpu'].includes(s.backend), `backend ${s.backend}`);
+  });
+});
+
+test('?webgl forces WebGL2; the sim runs and the tracking error drops', { timeout: LONG }, async () => {
+  await withPage(`${server.url}?webgl`, async (page) => {
+    const first = await waitForState(page, (s) => s.t > 0);
+    assert.equal(first.backend, 'gl');
+    assert.equal(first.running, true);
+    const later = await waitForState(page, (s, bound) => s.t > 2 && s.metrics.position_err_norm < bound, ERR_BOUND, 90_000);
+    assert.ok(later.t > first.t, 'sim time advances');
+  });
+});
+
+test('pause stops time; observers off make the error grow', { timeout: LONG }, async () => {
+  await withPage(`${server.url}?webgl`, async (page) => {
+    await waitForState(page, (s, bound) => s.t > 2 && s.metrics.position_err_norm < bound, ERR_BOUND, 90_000);
+
+    await clickControl(page, 'play_pause');
+    const paused = await waitForState(page, (s) => s.running === false);
+    await waitFrames(page, 5);
+    const stillPaused = await state(page);
+    assert.equal(stillPaused.t, paused.t, 'time stands still while paused');
+
+    await clickControl(page, 'play_pause');
+    const resumed = await waitForState(page, (s, t0) => s.running && s.t > t0, paused.t);
+    assert.equal(resumed.observers_enabled, true);
+    const before = resumed.metrics.position_err_norm;
+
+    await clickControl(page, 'observers_toggle');
+    const off = await waitForState(page, (s) => s.observers_enabled === false);
+    const grown = await waitForState(
+      page,
+      (s, [t0, e0]) => s.t > t0 + 1 && s.metrics.position_err_norm > Math.max(2 * e0, 1e-3),
+      [off.t, before],
+      90_000,
+    );
+    assert.ok(grown.metrics.position_err_norm > before, `error grows: ${before} -> ${grown.metrics.position_err_norm}`);
+  });
+});
+
+test('a link with a custom scenario reproduces it, bit for bit', { timeout: 2 * LONG }, async () => {
+  let link;
+  await withPage(`${server.url}?webgl`, async (page) => {
+    const s = await waitForState(page, (s) => s.link.includes('s=v1.'));
+    link = linkForScenario(server.url, customScenario(scenarioFromLink(s.link)));
+  });
+  const runs = [];
+  for (let k = 0; k < 2; k += 1) {
+    await withPage(link, async (page) => {
+      const s = await waitForState(page, (s) => s.frame > 0);
+      assert.equal(s.error, null);
+      assert.equal(s.scenario_name, 'web-test-custom');
+      assert.match(scenarioFromLink(s.link), /web-test-custom/);
+      runs.push(await waitForState(page, (s) => s.running === false && s.t >= 3.0 - 1e-9, null, 90_000));
+    });
+  }
+  assert.deepEqual(runs[1].metrics, runs[0].metrics, 'two runs of one link give the same metrics');
+  assert.equal(runs[1].t, runs[0].t);
+  if (process.env.QUADSIM_BIN) {
+    const out = execFileSync(process.env.QUADSIM_BIN, ['run', '--url', link, '--json'], { encoding: 'utf8' });
+    const native = JSON.parse(out);
+    for (const [name, value] of Object.entries(runs[0].metrics)) {
+      assert.ok(Object.is(native.metrics[name], value), `metric ${name}: native ${native.metrics[name]} vs web ${value}`);
+    }
+  }
+});
+
+test('copy link puts the running scenario on the clipboard', { timeout: LONG }, async () => {
+  await browser.context.grantPermissions(['clipboard-read', 'clipboard-write'], { origin: server.url });
+  await withPage(`${server.url}?webgl`, async (page) => {
+    const s = await waitForState(page, (s) => s.frame > 2);
+    await clickControl(page, 'copy_link');
+    const copied = await page.waitForFunction(async () => {
+      const text = await navigator.clipboard.readText().catch(() => '');
+      return text.includes('s=v1.') ? text : null;
+    }, null, { timeout: 30_000, polling: 200 }).then((h) => h.jsonValue());
+    assert.equal(copied, s.link);
+  });
+});
+
+for (const [what, query] of [
+  ['garbage', 's=%%%not-a-scenario'],
+  ['an unknown version', 's=v9.AAAA'],
+  ['bad base64', 's=v1.***'],
+  ['a truncated link', `s=v1.${Buffer.from('name = "x"\n').toString('base64url').slice(0, 5)}`],
+  ['valid base64 but no scenario', `s=v1.${Buffer.from('this is [not toml').toString('base64url')}`],
+  // In the fragment: browsers keep it from the server (a 200 kB query would be refused with 431).
+  ['a huge parameter', `#s=v1.${'A'.repeat(200_000)}`],
+]) {
+  test(`a link with ${what} shows the error and runs the default scenario`, { timeout: LONG }, async () => {
+    await withPage(`${server.url}?webgl${query.startsWith('#') ? '' : '&'}${query}`, async (page) => {
+      const s = await waitForState(page, (s) => s.t > 0.5, null, 90_000);
+      assert.ok(s.error && s.error.length > 10, `error published: ${s.error}`);
+      const notice = await visibleText(page, '#quadsim_notice');
+      assert.ok(notice && notice.length > 10, `visible notice: ${notice}`);
+      assert.equal(await visibleText(page, '#quadsim_error'), null, 'not a fatal error');
+      assert.equal(s.scenario_name, 'default');
+      assert.equal(s.running, true);
+    });
+  });
+}
+
+test('a screenshot of the 3D view shows the paths in their colours', { timeout: LONG }, async () => {
+  await withPage(`${server.url}?webgl`, async (page) => {
+    const s = await waitForState(page, (s) => s.t > 1 && s.controls.view_3d && s.path_colors.length > 0);
+    const canvas = await page.locator('#quadsim_canvas').boundingBox();
+    const v = s.controls.view_3d;
+    const png = await page.screenshot({ clip: { x: canvas.x + v.x, y: canvas.y + v.y, width: v.w, height: v.h } });
+    const counts = await countColours(browser.context, png, s.path_colors);
+    counts.forEach((n, k) => assert.ok(n >= 50, `colour ${s.path_colors[k]}: ${n} pixels`));
+  });
+});

@@ -4,9 +4,21 @@
 //! Data flows one way (see `ARCHITECTURE.md`):
 //! scenario -> simulation (model, reference, disturbance, control) -> telemetry -> views.
 
+pub mod control;
+pub mod disturbance;
+pub mod export;
+pub mod model;
+pub mod reference;
+pub mod scenario;
 pub mod share;
+pub mod sim;
 pub mod telemetry;
 pub mod web_state;
+
+#[cfg(feature = "gui")]
+pub mod plots;
+#[cfg(feature = "gui")]
+pub mod render;
 
 /// The browser entry point (`scripts/build-web.sh` builds it).
 #[cfg(all(target_arch = "wasm32", feature = "gui"))]

@@ -86,6 +86,9 @@ pub enum Command {
 pub struct CommonArgs {
     /// Scenario file (TOML) or built-in scenario name.
     pub scenario: Option<String>,
+    /// Run the scenario a share link carries (the web app's "Copy link": `...?s=v1.<...>`).
+    #[arg(long, conflicts_with = "scenario")]
+    pub url: Option<String>,
     /// Write the recording as CSV here.
     #[arg(long)]
     pub csv: Option<PathBuf>,
@@ -145,7 +148,14 @@ pub fn dispatch(cli: Cli) -> Result<(), CliError> {
 }
 
 fn load(common: &CommonArgs, default: &str) -> Result<Scenario, CliError> {
-    let mut s = Scenario::load(common.scenario.as_deref().unwrap_or(default))?;
+    let mut s = match &common.url {
+        Some(url) => quadsim::share::scenario_from_url(url)
+            .map_err(|e| CliError::input(format!("--url: {e}")))?
+            .ok_or_else(|| {
+                CliError::input("--url: the link carries no scenario (no `s=` parameter)")
+            })?,
+        None => Scenario::load(common.scenario.as_deref().unwrap_or(default))?,
+    };
     if let Some(d) = common.duration {
         s.run.duration = d;
         s.run.steady_window_start = s.run.steady_window_start.map(|w| w.min(0.5 * d));

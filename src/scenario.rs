@@ -341,6 +341,14 @@ impl Scenario {
         Ok(s)
     }
 
+    /// Parses a scenario that came without a directory (from a share link, an upload in the
+    /// browser): files it names resolve against the built-in assets, as for a built-in scenario.
+    pub fn from_shared_toml(text: &str, origin: &str) -> Result<Self, ScenarioError> {
+        let mut s = Self::from_toml_str(text, origin)?;
+        s.base_dir = Some(PathBuf::from(EMBEDDED_DIR));
+        Ok(s)
+    }
+
     /// Names of the built-in scenarios.
     pub fn builtin_names() -> Vec<&'static str> {
         EMBEDDED_ASSETS

@@ -7,9 +7,12 @@
 //! Everything here reads text that comes from outside (a pasted link, the browser's address bar):
 //! nothing panics, every failure is a [`ShareError`] that says what is wrong, and the sizes are
 //! bounded before any work is done. Native and wasm builds use the same code, so
-//! `quadsim run --url '<link>'` decodes exactly the TOML the page decodes.
+//! `quadsim run --url '<link>'` decodes exactly the TOML the page decodes. The codec itself needs
+//! nothing beyond std; [`scenario_from_url`] adds the scenario parsing both use.
 
 use thiserror::Error;
+
+use crate::scenario::{Scenario, ScenarioError};
 
 /// Name of the URL parameter that carries the scenario.
 pub const SCENARIO_PARAM: &str = "s";
@@ -49,6 +52,35 @@ pub enum ShareError {
     /// The decoded bytes are not UTF-8 text.
     #[error("the shared scenario is not UTF-8 text (invalid byte at offset {valid_up_to})")]
     NotUtf8 { valid_up_to: usize },
+}
+
+/// Why a link's scenario cannot be used.
+#[derive(Debug, Error)]
+pub enum LinkError {
+    /// The link's parameter is unreadable.
+    #[error(transparent)]
+    Link(#[from] ShareError),
+    /// The parameter decodes, but not to a valid scenario.
+    #[error(transparent)]
+    Scenario(#[from] ScenarioError),
+}
+
+/// The scenario a link carries (`Ok(None)`: none), parsed and validated; files it names resolve
+/// against the built-in assets. The CLI (`quadsim run --url`) and the web app both use this, so
+/// they run the very same scenario.
+pub fn scenario_from_url(url: &str) -> Result<Option<Scenario>, LinkError> {
+    let Some(toml) = scenario_param_from_url(url)? else {
+        return Ok(None);
+    };
+    Ok(Some(Scenario::from_shared_toml(
+        &toml,
+        "the link's scenario",
+    )?))
+}
+
+/// A share link to `page_url` for a scenario (its TOML from [`Scenario::to_toml_string`]).
+pub fn link_for_scenario(page_url: &str, scenario: &Scenario) -> Result<String, LinkError> {
+    Ok(scenario_link(page_url, &scenario.to_toml_string()?)?)
 }
 
 /// Encodes a scenario's TOML text as the value of the [`SCENARIO_PARAM`] parameter.

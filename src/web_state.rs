@@ -13,7 +13,9 @@
 //!   t: 4.25,                          // simulated time, s
 //!   running: true,                    // false while paused or after the run ended
 //!   observers_enabled: true,          // both disturbance observers on
-//!   metrics: { position_rms_steady: 0.01, position_err_norm: 0.02, ... },  // numbers (null = NaN)
+//!   metrics: { position_err_norm: 0.02,   // current |P - P_d|, m (a number)
+//!              ...every field of quadsim::sim::Metrics, named and shaped as in the JSON that
+//!              `quadsim run --metrics out.json` writes (position_rms_steady: [x, y, z], ...) },
 //!   error: null,                      // or the message shown for a bad link / failed load
 //!   scenario_name: "default",
 //!   link: "http://host/?s=v1.…",      // what "copy link" copies
@@ -25,8 +27,6 @@
 //!   }
 //! }
 //! ```
-
-use std::collections::BTreeMap;
 
 use serde::Serialize;
 
@@ -70,9 +70,9 @@ pub struct PublishedState {
     pub t: f64,
     pub running: bool,
     pub observers_enabled: bool,
-    /// Run metrics by name; serde_json writes each `f64` in its shortest exact form, so the page
-    /// reads the very same bits (NaN and infinities become `null`).
-    pub metrics: BTreeMap<String, f64>,
+    /// Run metrics by name (see [`Self::set_metrics`]); serde_json writes each `f64` in its
+    /// shortest exact form, so the page reads the very same bits (NaN and infinities: `null`).
+    pub metrics: serde_json::Map<String, serde_json::Value>,
     pub error: Option<String>,
     pub scenario_name: String,
     pub link: String,
@@ -83,6 +83,18 @@ pub struct PublishedState {
 }
 
 impl PublishedState {
+    /// Sets [`Self::metrics`] to the fields of `metrics` (a `quadsim::sim::Metrics`, say) plus
+    /// `position_err_norm`, the current position error norm.
+    pub fn set_metrics<M: Serialize>(&mut self, metrics: &M, position_err_norm: f64) {
+        self.metrics = match serde_json::to_value(metrics) {
+            Ok(serde_json::Value::Object(map)) => map,
+            Ok(other) => serde_json::Map::from_iter([("value".to_owned(), other)]),
+            Err(e) => serde_json::Map::from_iter([("error".to_owned(), e.to_string().into())]),
+        };
+        self.metrics
+            .insert("position_err_norm".into(), position_err_norm.into());
+    }
+
     /// The JSON text of the state.
     pub fn to_json(&self) -> String {
         // Serialising these plain types cannot fail (string keys, no custom Serialize impls).
@@ -102,15 +114,21 @@ mod tests {
 
     #[test]
     fn json_has_the_contract_shape() {
+        #[derive(Serialize)]
+        struct M {
+            position_rms_steady: [f64; 3],
+            yaw_rms: f64,
+        }
         let mut state = PublishedState {
             t: 1.5,
             running: true,
             ..Default::default()
         };
-        state
-            .metrics
-            .insert("position_rms_steady".into(), 0.1 + 0.2);
-        state.metrics.insert("position_err_norm".into(), f64::NAN);
+        let m = M {
+            position_rms_steady: [0.1 + 0.2, 1e-300, 3.0],
+            yaw_rms: f64::NAN,
+        };
+        state.set_metrics(&m, 0.25);
         state.controls.play_pause = Some(CssRect {
             x: 1.0,
             y: 2.0,
@@ -121,14 +139,11 @@ mod tests {
         assert_eq!(value["t"], 1.5);
         assert_eq!(value["running"], true);
         assert_eq!(value["error"], serde_json::Value::Null);
-        assert_eq!(
-            value["metrics"]["position_rms_steady"].as_f64(),
-            Some(0.1 + 0.2)
-        );
-        assert_eq!(
-            value["metrics"]["position_err_norm"],
-            serde_json::Value::Null
-        );
+        let rms = &value["metrics"]["position_rms_steady"];
+        assert_eq!(rms[0].as_f64(), Some(0.1 + 0.2));
+        assert_eq!(rms[1].as_f64(), Some(1e-300));
+        assert_eq!(value["metrics"]["yaw_rms"], serde_json::Value::Null);
+        assert_eq!(value["metrics"]["position_err_norm"], 0.25);
         assert_eq!(value["controls"]["play_pause"]["h"], 4.0);
         assert_eq!(value["controls"]["reset"], serde_json::Value::Null);
     }

@@ -9,23 +9,30 @@ use serde::Deserialize;
 use super::WebStart;
 use crate::web_state::{CssRect, PublishedState};
 
-/// The toy scenario (TOML): `name`, `duration` (s), `gain` (1/s), `disturbance` (m/s).
+/// The toy scenario (TOML), shaped like the real one where the tests touch it: `name`, `gain`
+/// (1/s), `disturbance` (m/s) and `[run] duration` (s).
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 struct ToyScenario {
     name: String,
-    duration: f64,
     gain: f64,
     disturbance: f64,
+    run: ToyRun,
+}
+
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ToyRun {
+    duration: f64,
 }
 
 impl Default for ToyScenario {
     fn default() -> Self {
         Self {
             name: "default".into(),
-            duration: 30.0,
             gain: 1.5,
             disturbance: 0.4,
+            run: ToyRun { duration: 30.0 },
         }
     }
 }
@@ -33,8 +40,8 @@ impl Default for ToyScenario {
 impl ToyScenario {
     fn to_toml(&self) -> String {
         format!(
-            "name = {:?}\nduration = {:?}\ngain = {:?}\ndisturbance = {:?}\n",
-            self.name, self.duration, self.gain, self.disturbance
+            "name = {:?}\ngain = {:?}\ndisturbance = {:?}\n\n[run]\nduration = {:?}\n",
+            self.name, self.gain, self.disturbance, self.run.duration
         )
     }
 }
@@ -73,8 +80,8 @@ impl PlaceholderWebApp {
             None => ToyScenario::default(),
             Some(text) => match toml::from_str::<ToyScenario>(text) {
                 Ok(s)
-                    if s.duration.is_finite()
-                        && s.duration > 0.0
+                    if s.run.duration.is_finite()
+                        && s.run.duration > 0.0
                         && s.gain.is_finite()
                         && s.disturbance.is_finite() =>
                 {
@@ -142,11 +149,11 @@ impl PlaceholderWebApp {
         };
         self.err += DT * (-self.scenario.gain * self.err + d);
         self.t += DT;
-        if self.t > 0.5 * self.scenario.duration {
+        if self.t > 0.5 * self.scenario.run.duration {
             self.sum_sq_steady += self.err * self.err;
             self.n_steady += 1;
         }
-        if self.t >= self.scenario.duration {
+        if self.t >= self.scenario.run.duration {
             self.running = false;
         }
     }
@@ -209,15 +216,13 @@ impl PlaceholderWebApp {
             backend: self.backend.clone(),
             ..Default::default()
         };
-        state
-            .metrics
-            .insert("position_err_norm".into(), self.err.abs());
         let rms = if self.n_steady > 0 {
             (self.sum_sq_steady / self.n_steady as f64).sqrt()
         } else {
             f64::NAN
         };
-        state.metrics.insert("position_rms_steady".into(), rms);
+        let metrics = serde_json::json!({ "position_rms_steady": [rms, 0.0, 0.0] });
+        state.set_metrics(&metrics, self.err.abs());
         let [play_pause, observers_toggle, reset, copy_link, view_3d] =
             controls.map(|r| Some(CssRect::from_egui(r, zoom)));
         state.controls = crate::web_state::PublishedControls {
@@ -246,7 +251,7 @@ impl eframe::App for PlaceholderWebApp {
                 ui.label("quadsim (placeholder app)");
                 let play = ui.button(if self.running { "Pause" } else { "Play" });
                 if play.clicked() {
-                    self.running = !self.running && self.t < self.scenario.duration;
+                    self.running = !self.running && self.t < self.scenario.run.duration;
                 }
                 let observers = ui.button(if self.observers {
                     "Observers: on"

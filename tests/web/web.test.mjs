@@ -72,19 +72,38 @@ const visibleText = (page, selector) =>
     return el && getComputedStyle(el).display !== 'none' ? el.textContent : null;
   }, selector);
 
+/** Sets `key = value` in TOML text, at the top level (`section` null) or in `[section]`. */
+function setTomlKey(toml, section, key, value) {
+  const lines = toml.split('\n');
+  let current = null;
+  let sectionEnd = section === null ? lines.findIndex((l) => /^\s*\[/.test(l)) : -1;
+  for (let i = 0; i < lines.length; i += 1) {
+    const header = lines[i].match(/^\s*\[\s*([^\]]+?)\s*\]\s*$/);
+    if (header) {
+      if (current === section && section !== null && sectionEnd < 0) sectionEnd = i;
+      current = header[1];
+      continue;
+    }
+    if (current === section && new RegExp(`^\\s*${key}\\s*=`).test(lines[i])) {
+      lines[i] = `${key} = ${value}`;
+      return lines.join('\n');
+    }
+  }
+  if (section !== null && !lines.some((l) => l.trim() === `[${section}]`)) {
+    return `${toml.trimEnd()}\n\n[${section}]\n${key} = ${value}\n`;
+  }
+  if (sectionEnd < 0) sectionEnd = lines.length;
+  lines.splice(sectionEnd, 0, `${key} = ${value}`);
+  return lines.join('\n');
+}
+
 /**
- * Makes a custom scenario out of the default one's TOML: a new `name` and a short `duration`, so
- * the run ends within the test. Adapt here if the scenario format names these differently.
+ * Makes a custom scenario out of the default one's TOML: a new `name` and a short
+ * `[run] duration`, so the run ends within the test (the names of quadsim::scenario::Scenario).
  */
 function customScenario(defaultToml) {
-  let toml = defaultToml;
-  const set = (key, value) => {
-    const re = new RegExp(`^${key}\\s*=.*$`, 'm');
-    toml = re.test(toml) ? toml.replace(re, `${key} = ${value}`) : `${key} = ${value}\n${toml}`;
-  };
-  set('name', '"web-test-custom"');
-  set('duration', '3.0');
-  return toml;
+  const named = setTomlKey(defaultToml, null, 'name', '"web-test-custom"');
+  return setTomlKey(named, 'run', 'duration', '3.0');
 }
 
 test('the page loads with the default backend and draws frames', { timeout: LONG }, async () => {

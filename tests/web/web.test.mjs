@@ -14,7 +14,8 @@
 //     t: number,                  // simulated time, s
 //     running: boolean,           // false while paused or once the run has ended
 //     observers_enabled: boolean, // both disturbance observers on
-//     metrics: { position_err_norm: number, position_rms_steady: number|null, ... },
+//     metrics: { position_err_norm: number,   // current |P - P_d|, m
+//                ...every field of quadsim::sim::Metrics as `quadsim run --metrics` writes it },
 //     error: string|null,         // message shown for a bad link (the default scenario then runs)
 //     scenario_name: string,      // `name` of the scenario running
 //     link: string,               // the share link of the scenario running ("copy link" copies it)
@@ -29,11 +30,15 @@
 //
 // Page elements: #quadsim_error (fatal start-up error), #quadsim_notice (bad link, non-fatal).
 // Tunables: QUADSIM_ERR_BOUND (m, default 0.2), QUADSIM_BIN (native quadsim binary: when set, the
-// custom-link test also runs `$QUADSIM_BIN run --url <link> --json` and compares its `metrics`).
+// custom-link test also runs `$QUADSIM_BIN run --quiet --url <link> --metrics <file>` and checks
+// every metric it writes equals the page's, bit for bit).
 
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
 import { execFileSync } from 'node:child_process';
+import fs from 'node:fs';
+import os from 'node:os';
+import path from 'node:path';
 import {
   startStaticServer, launchBrowser, openPage, state, waitForState, waitFrames, clickControl,
   scenarioFromLink, linkForScenario, countColours,
@@ -172,10 +177,15 @@ test('a link with a custom scenario reproduces it, bit for bit', { timeout: 2 * 
   assert.deepEqual(runs[1].metrics, runs[0].metrics, 'two runs of one link give the same metrics');
   assert.equal(runs[1].t, runs[0].t);
   if (process.env.QUADSIM_BIN) {
-    const out = execFileSync(process.env.QUADSIM_BIN, ['run', '--url', link, '--json'], { encoding: 'utf8' });
-    const native = JSON.parse(out);
-    for (const [name, value] of Object.entries(runs[0].metrics)) {
-      assert.ok(Object.is(native.metrics[name], value), `metric ${name}: native ${native.metrics[name]} vs web ${value}`);
+    // The native run of the same link must give the same metrics, bit for bit (every number of
+    // `quadsim run --metrics` equals the page's; position_err_norm is the page's own extra).
+    const dir = fs.mkdtempSync(path.join(os.tmpdir(), 'quadsim-native-'));
+    const out = path.join(dir, 'metrics.json');
+    execFileSync(process.env.QUADSIM_BIN, ['run', '--quiet', '--url', link, '--metrics', out]);
+    const native = JSON.parse(fs.readFileSync(out, 'utf8'));
+    fs.rmSync(dir, { recursive: true, force: true });
+    for (const [name, value] of Object.entries(native)) {
+      assert.deepStrictEqual(runs[0].metrics[name], value, `metric ${name}: web vs native`);
     }
   }
 });

@@ -10,8 +10,10 @@ pub mod export;
 pub mod model;
 pub mod reference;
 pub mod scenario;
+pub mod share;
 pub mod sim;
 pub mod telemetry;
+pub mod web_state;
 
 #[cfg(feature = "gui")]
 pub mod figures;
@@ -19,3 +21,7 @@ pub mod figures;
 pub mod plots;
 #[cfg(feature = "gui")]
 pub mod render;
+
+/// The browser entry point (`scripts/build-web.sh` builds it).
+#[cfg(all(target_arch = "wasm32", feature = "gui"))]
+pub mod web;

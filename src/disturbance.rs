@@ -1,5 +1,6 @@
 //! Compound disturbances d_p (force, inertial frame) and d_a (torque, body frame) of eqs. 4–5.
 
+use crate::math::DetMath;
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
@@ -164,10 +165,10 @@ impl Disturbance for DisturbanceSpec {
                 time_scale,
             } => {
                 let t = t * time_scale;
-                let (s1, c1) = t.sin_cos();
-                let sh = (0.5 * t).sin();
-                let c08 = (0.8 * t).cos();
-                let s15 = (1.5 * t).sin();
+                let (s1, c1) = t.dsin_cos();
+                let sh = (0.5 * t).dsin();
+                let c08 = (0.8 * t).dcos();
+                let s15 = (1.5 * t).dsin();
                 let d_p = Vector3::new(
                     bp[0] + ap * (s1 + sh - c08),
                     bp[1] + ap * (c1 + sh - c08),
@@ -188,11 +189,11 @@ impl Disturbance for DisturbanceSpec {
             } => {
                 let mut d_p = Vector3::from(*force_bias);
                 for s in force_terms {
-                    d_p[s.axis.min(2)] += s.amplitude * (s.omega * t + s.phase).sin();
+                    d_p[s.axis.min(2)] += s.amplitude * (s.omega * t + s.phase).dsin();
                 }
                 let mut d_a = Vector3::from(*torque_bias);
                 for s in torque_terms {
-                    d_a[s.axis.min(2)] += s.amplitude * (s.omega * t + s.phase).sin();
+                    d_a[s.axis.min(2)] += s.amplitude * (s.omega * t + s.phase).dsin();
                 }
                 (d_p, d_a)
             }

@@ -7,6 +7,7 @@
 pub mod control;
 pub mod disturbance;
 pub mod export;
+pub mod math;
 pub mod model;
 pub mod reference;
 pub mod scenario;

@@ -15,6 +15,7 @@
 //! With z up and tau = r x F, eq. 11's signs put rotor 1 on -x_B, 3 on +x_B, 2 on +y_B, 4 on -y_B.
 //! tau_x = K_t l (u2 - u4), tau_y = K_t l (u1 - u3), tau_z = K_o (u1 - u2 + u3 - u4).
 
+use crate::math::DetMath;
 use nalgebra::{Matrix3, Matrix4, Vector3, Vector4};
 use serde::{Deserialize, Serialize};
 
@@ -151,9 +152,9 @@ pub fn saturate_pwm(pwm_cmd: &Vector4<f64>) -> (Vector4<f64>, [bool; 4]) {
 /// Eq. 7: the rotation matrix R_B^I that maps body-frame vectors into the inertial frame,
 /// `v_world = world_from_body(Theta) * v_body`, with Theta = [phi, theta, psi] (Z-Y-X order).
 pub fn world_from_body(attitude: &Vector3<f64>) -> Matrix3<f64> {
-    let (sf, cf) = attitude[0].sin_cos();
-    let (st, ct) = attitude[1].sin_cos();
-    let (sp, cp) = attitude[2].sin_cos();
+    let (sf, cf) = attitude[0].dsin_cos();
+    let (st, ct) = attitude[1].dsin_cos();
+    let (sp, cp) = attitude[2].dsin_cos();
     Matrix3::new(
         ct * cp,
         sf * st * cp - cf * sp,
@@ -170,16 +171,16 @@ pub fn world_from_body(attitude: &Vector3<f64>) -> Matrix3<f64> {
 /// Eq. 3: W_B^I, the map from body rates to Euler-angle rates, `Theta_dot = W(Theta) omega`.
 /// Singular at |theta| = pi/2 (Assumption 1).
 pub fn euler_rates_from_body_rates(attitude: &Vector3<f64>) -> Matrix3<f64> {
-    let (sf, cf) = attitude[0].sin_cos();
-    let (st, ct) = attitude[1].sin_cos();
+    let (sf, cf) = attitude[0].dsin_cos();
+    let (st, ct) = attitude[1].dsin_cos();
     let tt = st / ct;
     Matrix3::new(1.0, sf * tt, cf * tt, 0.0, cf, -sf, 0.0, sf / ct, cf / ct)
 }
 
 /// Eq. 85: the inverse of eq. 3, `omega = W^-1(Theta) Theta_dot`.
 pub fn body_rates_from_euler_rates(attitude: &Vector3<f64>) -> Matrix3<f64> {
-    let (sf, cf) = attitude[0].sin_cos();
-    let (st, ct) = attitude[1].sin_cos();
+    let (sf, cf) = attitude[0].dsin_cos();
+    let (st, ct) = attitude[1].dsin_cos();
     Matrix3::new(1.0, 0.0, -st, 0.0, cf, sf * ct, 0.0, -sf, cf * ct)
 }
 
@@ -188,8 +189,8 @@ pub fn body_rates_from_euler_rates_dot(
     attitude: &Vector3<f64>,
     attitude_rate: &Vector3<f64>,
 ) -> Matrix3<f64> {
-    let (sf, cf) = attitude[0].sin_cos();
-    let (st, ct) = attitude[1].sin_cos();
+    let (sf, cf) = attitude[0].dsin_cos();
+    let (st, ct) = attitude[1].dsin_cos();
     let (df, dt) = (attitude_rate[0], attitude_rate[1]);
     Matrix3::new(
         0.0,
@@ -210,9 +211,9 @@ pub fn resultant_force_world(
     attitude: &Vector3<f64>,
     thrust: f64,
 ) -> Vector3<f64> {
-    let (sf, cf) = attitude[0].sin_cos();
-    let (st, ct) = attitude[1].sin_cos();
-    let (sp, cp) = attitude[2].sin_cos();
+    let (sf, cf) = attitude[0].dsin_cos();
+    let (st, ct) = attitude[1].dsin_cos();
+    let (sp, cp) = attitude[2].dsin_cos();
     // Third column of eq. 7.
     let body_z_world = Vector3::new(cf * st * cp + sf * sp, cf * st * sp - sf * cp, cf * ct);
     body_z_world * thrust - Vector3::new(0.0, 0.0, vehicle.mass * vehicle.gravity)

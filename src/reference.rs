@@ -1,5 +1,6 @@
 //! Desired trajectories P_d(t), psi_d(t) with analytic derivatives (Assumption 3).
 
+use crate::math::DetMath;
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
@@ -148,12 +149,12 @@ impl ReferenceSpec {
 
 /// `a cos(w t)`-style harmonic with its first two derivatives.
 fn harmonic_cos(a: f64, w: f64, t: f64) -> (f64, f64, f64) {
-    let (s, c) = (w * t).sin_cos();
+    let (s, c) = (w * t).dsin_cos();
     (a * c, -a * w * s, -a * w * w * c)
 }
 
 fn harmonic_sin(a: f64, w: f64, phase: f64, t: f64) -> (f64, f64, f64) {
-    let (s, c) = (w * t + phase).sin_cos();
+    let (s, c) = (w * t + phase).dsin_cos();
     (a * s, a * w * c, -a * w * w * s)
 }
 

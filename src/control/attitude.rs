@@ -1,6 +1,7 @@
 //! Attitude resolution (eqs. 79–82), desired body rates (eq. 85) and the attitude steady-state
 //! input (eq. 86).
 
+use crate::math::DetMath;
 use nalgebra::Vector3;
 
 use crate::model::{
@@ -43,18 +44,18 @@ pub fn resolve_attitude(
     let mg = vehicle.mass * vehicle.gravity;
     let (phi, theta, psi) = (attitude[0], attitude[1], attitude[2]);
     let lift_z = force[2] + mg;
-    let thrust = lift_z / (phi.cos() * theta.cos());
-    let (sp, cp) = psi.sin_cos();
+    let thrust = lift_z / (phi.dcos() * theta.dcos());
+    let (sp, cp) = psi.dsin_cos();
     let denom = lift_z.max(0.05 * mg);
     let pitch = ((force[0] * cp + force[1] * sp) / denom)
-        .atan()
+        .datan()
         .clamp(-max_tilt, max_tilt);
     let c = match extraction {
-        RollExtraction::DesiredPitch => pitch.cos(),
-        RollExtraction::ActualPitch => theta.cos(),
+        RollExtraction::DesiredPitch => pitch.dcos(),
+        RollExtraction::ActualPitch => theta.dcos(),
     };
     let roll = (c * (force[0] * sp - force[1] * cp) / denom)
-        .atan()
+        .datan()
         .clamp(-max_tilt, max_tilt);
     ResolvedAttitude {
         thrust,

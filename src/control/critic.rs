@@ -137,7 +137,7 @@ impl<const N: usize> CriticSettings<N> {
         for k in 0..3 {
             let gk = self.input_gain[k];
             xi_grad_j[k + 3] = gk * gk * e[k + 3] / self.r[k];
-            gt_grad_j_sq += (gk * e[k + 3]).powi(2);
+            gt_grad_j_sq += (gk * e[k + 3]) * (gk * e[k + 3]);
         }
         let mut state_cost = 0.0;
         let mut input_cost = 0.0;

@@ -5,6 +5,7 @@
 //! `[w_min, w_max]` (stratified, so that every channel has a slow and a fast component), uniform phases,
 //! all from a seeded generator, under an optional exponential decay `exp(-t / decay_time)`.
 
+use crate::math::DetMath;
 use serde::{Deserialize, Serialize};
 
 /// Most sinusoids one channel may carry.
@@ -94,8 +95,8 @@ impl ProbingSignal {
         let count = cfg.sinusoids.min(MAX_SINUSOIDS);
         let mut channels = [[Sinusoid::default(); MAX_SINUSOIDS]; 6];
         let (lo, hi) = (
-            cfg.min_frequency.max(1e-6).ln(),
-            cfg.max_frequency.max(1e-6).ln(),
+            cfg.min_frequency.max(1e-6).dln(),
+            cfg.max_frequency.max(1e-6).dln(),
         );
         for (c, channel) in channels.iter_mut().enumerate() {
             let amp = if c < 3 {
@@ -108,7 +109,7 @@ impl ProbingSignal {
                 // Stratified: the k-th sinusoid lies in the k-th of `count` log-spaced bands, so every
                 // channel excites both slow and fast motion.
                 let u = (k as f64 + rng.next_f64()) / count as f64;
-                s.omega = (lo + (hi - lo) * u).exp();
+                s.omega = (lo + (hi - lo) * u).dexp();
                 s.phase = std::f64::consts::TAU * rng.next_f64();
             }
         }
@@ -132,14 +133,14 @@ impl ProbingSignal {
             return out;
         }
         let envelope = if self.decay_time > 0.0 {
-            (-t / self.decay_time).exp()
+            (-t / self.decay_time).dexp()
         } else {
             1.0
         };
         for (o, channel) in out.iter_mut().zip(&self.channels) {
             let mut v = 0.0;
             for s in &channel[..self.count] {
-                v += s.amplitude * (s.omega * t + s.phase).sin();
+                v += s.amplitude * (s.omega * t + s.phase).dsin();
             }
             *o = envelope * v;
         }

@@ -76,7 +76,7 @@ pub struct Metrics {
     pub w_c1_within_1pct_since: Option<f64>,
     /// Largest |change| of any W_c2 entry from its initial value.
     pub w_c2_max_abs_change: f64,
-    /// Largest relative change of the first 12 W_c2 entries from their initial values.
+    /// Largest relative change of the first 12 W_c2 entries from their (non-zero) initial values.
     pub w_c2_max_rel_change_first12: f64,
     /// Fraction of steps on which the position critic's switch Pi was 1.
     pub pi_fraction: [f64; 2],
@@ -249,6 +249,13 @@ impl MetricsAccumulator {
                 .map(|(a, b)| (a - b).abs())
                 .fold(0.0, f64::max),
             w_c2_max_rel_change_first12: last
+                .w_c2
+                .iter()
+                .zip(&w2_0)
+                .take(12)
+                .filter(|(_, b)| **b != 0.0)
+                .map(|(a, b)| ((a - b) / b).abs())
+                .fold(0.0, f64::max),
                 .w_c2
                 .iter()
                 .zip(&w2_0)

@@ -256,12 +256,6 @@ impl MetricsAccumulator {
                 .filter(|(_, b)| **b != 0.0)
                 .map(|(a, b)| ((a - b) / b).abs())
                 .fold(0.0, f64::max),
-                .w_c2
-                .iter()
-                .zip(&w2_0)
-                .take(12)
-                .map(|(a, b)| ((a - b) / b).abs())
-                .fold(0.0, f64::max),
             pi_fraction: [self.pi[0] as f64 / n, self.pi[1] as f64 / n],
             final_w_c1: last.w_c1.to_vec(),
             final_w_c2: last.w_c2.to_vec(),

@@ -66,9 +66,12 @@ pub struct ControlInput<'a> {
     pub reference: &'a ReferenceSample,
     /// The motors.
     pub actuator: Actuator<'a>,
-    /// Whether the telemetry (HJB residuals, ...) is wanted from this evaluation; intermediate RK4
-    /// stages skip what only the telemetry needs.
+    /// Whether the telemetry (errors, estimates, weights) is wanted from this evaluation;
+    /// intermediate RK4 stages skip what only the telemetry needs.
     pub telemetry: bool,
+    /// Whether the HJB residuals and switches are wanted too (they cost a full pass over the
+    /// critic bases, which a frozen critic does not otherwise need).
+    pub residuals: bool,
 }
 
 /// What a controller publishes besides its command (read by the recorder, never by the plant).

@@ -78,7 +78,7 @@ pub struct Metrics {
     pub w_c2_max_abs_change: f64,
     /// Largest relative change of the first 12 W_c2 entries from their (non-zero) initial values.
     pub w_c2_max_rel_change_first12: f64,
-    /// Fraction of steps on which the position critic's switch Pi was 1.
+    /// Fraction of the recorded steps on which each critic's switch Pi was 1.
     pub pi_fraction: [f64; 2],
 }
 
@@ -129,6 +129,7 @@ pub struct MetricsAccumulator {
     d_p: Moments,
     d_a: Moments,
     pi: [u64; 2],
+    pi_samples: u64,
     in_band_since: Option<f64>,
     initial: Option<(Vec<f64>, Vec<f64>)>,
     last: Option<Sample>,
@@ -145,8 +146,9 @@ impl MetricsAccumulator {
         }
     }
 
-    /// Adds the sample of one step.
-    pub fn add(&mut self, s: &Sample) {
+    /// Adds the sample of one step; `with_residuals` says whether its HJB residuals and switches
+    /// were computed.
+    pub fn add(&mut self, s: &Sample, with_residuals: bool) {
         let e = [s.e1[0], s.e1[1], s.e1[2]];
         self.all.add(e);
         let yaw = s.e2[2];
@@ -178,8 +180,11 @@ impl MetricsAccumulator {
             self.d_p.add(s.d_p);
             self.d_a.add(s.d_a);
         }
-        for k in 0..2 {
-            self.pi[k] += s.pi_flag[k] as u64;
+        if with_residuals {
+            self.pi_samples += 1;
+            for k in 0..2 {
+                self.pi[k] += s.pi_flag[k] as u64;
+            }
         }
         let in_band = s
             .w_c1
@@ -256,7 +261,10 @@ impl MetricsAccumulator {
                 .filter(|(_, b)| **b != 0.0)
                 .map(|(a, b)| ((a - b) / b).abs())
                 .fold(0.0, f64::max),
-            pi_fraction: [self.pi[0] as f64 / n, self.pi[1] as f64 / n],
+            pi_fraction: {
+                let np = self.pi_samples.max(1) as f64;
+                [self.pi[0] as f64 / np, self.pi[1] as f64 / np]
+            },
             final_w_c1: last.w_c1.to_vec(),
             final_w_c2: last.w_c2.to_vec(),
             initial_w_c1: w1_0,

@@ -182,7 +182,7 @@ impl Simulation {
         };
         // With the motor lag the motors start at the first command, clamped.
         if scenario.vehicle.motor_bandwidth.is_some() {
-            sim.evaluate_at(0.0, &plant, &ctrl, None, false);
+            sim.evaluate_at(0.0, &plant, &ctrl, None, false, false);
             let (clamped, _) = crate::model::saturate_pwm(&sim.out.pwm_cmd);
             sim.plant.motors = clamped;
         }
@@ -335,6 +335,7 @@ impl Simulation {
         xc: &ControllerState,
         held: Option<&Vector4<f64>>,
         telemetry: bool,
+        residuals: bool,
     ) -> (PlantState, Vector3<f64>, Vector3<f64>, ReferenceSample) {
         let (r, d_p, d_a) = self.exogenous(t);
         let actuator = Actuator {
@@ -349,6 +350,7 @@ impl Simulation {
                     reference: &r,
                     actuator,
                     telemetry,
+                    residuals,
                 };
                 self.controller.evaluate(&input, xc, &mut self.out);
             }
@@ -444,7 +446,7 @@ impl Simulation {
             None => (None, None),
             Some(true) => {
                 // Sample the controller now; its states advance by Euler over the hold period.
-                self.evaluate_at(t, &x, &xc, None, true);
+                self.evaluate_at(t, &x, &xc, None, true, true);
                 self.held_pwm = self.out.pwm_cmd;
                 let period = h * self.hold_every.unwrap_or(1) as f64;
                 (Some(self.held_pwm), Some(xc + self.out.state_dot * period))
@@ -453,7 +455,10 @@ impl Simulation {
         };
 
         // Stage 1 (also the sample of this instant).
-        let (k1, d_p, d_a, r) = self.evaluate_at(t, &x, &xc, held.as_ref(), true);
+        // The HJB residuals are computed on the recorded steps only (and whenever the critics learn,
+        // which needs them anyway).
+        let record = self.steps.is_multiple_of(self.record_every);
+        let (k1, d_p, d_a, r) = self.evaluate_at(t, &x, &xc, held.as_ref(), true, record);
         let c1 = self.out.state_dot;
         if sampled != Some(false) || held.is_none() {
             self.latest = self.sample_now(&x, &d_p, &d_a, &r);
@@ -468,8 +473,8 @@ impl Simulation {
             self.latest.attitude_ref = keep.attitude_ref;
             self.latest.body_rates_ref = keep.body_rates_ref;
         }
-        self.metrics.add(&self.latest);
-        if self.steps.is_multiple_of(self.record_every) {
+        self.metrics.add(&self.latest, record);
+        if record {
             self.recording.samples.push(self.latest);
         }
 
@@ -479,7 +484,7 @@ impl Simulation {
         } else {
             xc + c1 * (0.5 * h)
         };
-        let (k2, ..) = self.evaluate_at(t + 0.5 * h, &x2, &xc2, held.as_ref(), false);
+        let (k2, ..) = self.evaluate_at(t + 0.5 * h, &x2, &xc2, held.as_ref(), false, false);
         let c2 = self.out.state_dot;
         let x3 = x.add_scaled(0.5 * h, &k2);
         let xc3 = if held.is_some() {
@@ -487,11 +492,11 @@ impl Simulation {
         } else {
             xc + c2 * (0.5 * h)
         };
-        let (k3, ..) = self.evaluate_at(t + 0.5 * h, &x3, &xc3, held.as_ref(), false);
+        let (k3, ..) = self.evaluate_at(t + 0.5 * h, &x3, &xc3, held.as_ref(), false, false);
         let c3 = self.out.state_dot;
         let x4 = x.add_scaled(h, &k3);
         let xc4 = if held.is_some() { xc } else { xc + c3 * h };
-        let (k4, ..) = self.evaluate_at(t + h, &x4, &xc4, held.as_ref(), false);
+        let (k4, ..) = self.evaluate_at(t + h, &x4, &xc4, held.as_ref(), false, false);
         let c4 = self.out.state_dot;
 
         let sixth = h / 6.0;

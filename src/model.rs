@@ -149,6 +149,84 @@ pub fn saturate_pwm(pwm_cmd: &Vector4<f64>) -> (Vector4<f64>, [bool; 4]) {
     (out, clipped)
 }
 
+/// Sines and cosines of the Euler angles, computed once and shared by the functions of one instant.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AttitudeTrig {
+    /// sin phi.
+    pub sf: f64,
+    /// cos phi.
+    pub cf: f64,
+    /// sin theta.
+    pub st: f64,
+    /// cos theta.
+    pub ct: f64,
+    /// sin psi.
+    pub sp: f64,
+    /// cos psi.
+    pub cp: f64,
+}
+
+impl AttitudeTrig {
+    /// The sines and cosines of `[phi, theta, psi]`.
+    #[inline]
+    pub fn new(attitude: &Vector3<f64>) -> Self {
+        let (sf, cf) = attitude[0].dsin_cos();
+        let (st, ct) = attitude[1].dsin_cos();
+        let (sp, cp) = attitude[2].dsin_cos();
+        Self {
+            sf,
+            cf,
+            st,
+            ct,
+            sp,
+            cp,
+        }
+    }
+
+    /// The body z axis in the inertial frame: the third column of eq. 7.
+    #[inline]
+    pub fn body_z_world(&self) -> Vector3<f64> {
+        Vector3::new(
+            self.cf * self.st * self.cp + self.sf * self.sp,
+            self.cf * self.st * self.sp - self.sf * self.cp,
+            self.cf * self.ct,
+        )
+    }
+
+    /// Eq. 3, W_B^I.
+    #[inline]
+    pub fn euler_rates_from_body_rates(&self) -> Matrix3<f64> {
+        let (sf, cf, st, ct) = (self.sf, self.cf, self.st, self.ct);
+        let tt = st / ct;
+        Matrix3::new(1.0, sf * tt, cf * tt, 0.0, cf, -sf, 0.0, sf / ct, cf / ct)
+    }
+
+    /// Eq. 85's matrix, the inverse of eq. 3.
+    #[inline]
+    pub fn body_rates_from_euler_rates(&self) -> Matrix3<f64> {
+        let (sf, cf, st, ct) = (self.sf, self.cf, self.st, self.ct);
+        Matrix3::new(1.0, 0.0, -st, 0.0, cf, sf * ct, 0.0, -sf, cf * ct)
+    }
+
+    /// Time derivative of [`AttitudeTrig::body_rates_from_euler_rates`] along `Theta_dot`.
+    #[inline]
+    pub fn body_rates_from_euler_rates_dot(&self, attitude_rate: &Vector3<f64>) -> Matrix3<f64> {
+        let (sf, cf, st, ct) = (self.sf, self.cf, self.st, self.ct);
+        let (df, dt) = (attitude_rate[0], attitude_rate[1]);
+        Matrix3::new(
+            0.0,
+            0.0,
+            -ct * dt,
+            0.0,
+            -sf * df,
+            cf * ct * df - sf * st * dt,
+            0.0,
+            -cf * df,
+            -sf * ct * df - cf * st * dt,
+        )
+    }
+}
+
 /// Eq. 7: the rotation matrix R_B^I that maps body-frame vectors into the inertial frame,
 /// `v_world = world_from_body(Theta) * v_body`, with Theta = [phi, theta, psi] (Z-Y-X order).
 pub fn world_from_body(attitude: &Vector3<f64>) -> Matrix3<f64> {
@@ -171,17 +249,12 @@ pub fn world_from_body(attitude: &Vector3<f64>) -> Matrix3<f64> {
 /// Eq. 3: W_B^I, the map from body rates to Euler-angle rates, `Theta_dot = W(Theta) omega`.
 /// Singular at |theta| = pi/2 (Assumption 1).
 pub fn euler_rates_from_body_rates(attitude: &Vector3<f64>) -> Matrix3<f64> {
-    let (sf, cf) = attitude[0].dsin_cos();
-    let (st, ct) = attitude[1].dsin_cos();
-    let tt = st / ct;
-    Matrix3::new(1.0, sf * tt, cf * tt, 0.0, cf, -sf, 0.0, sf / ct, cf / ct)
+    AttitudeTrig::new(attitude).euler_rates_from_body_rates()
 }
 
 /// Eq. 85: the inverse of eq. 3, `omega = W^-1(Theta) Theta_dot`.
 pub fn body_rates_from_euler_rates(attitude: &Vector3<f64>) -> Matrix3<f64> {
-    let (sf, cf) = attitude[0].dsin_cos();
-    let (st, ct) = attitude[1].dsin_cos();
-    Matrix3::new(1.0, 0.0, -st, 0.0, cf, sf * ct, 0.0, -sf, cf * ct)
+    AttitudeTrig::new(attitude).body_rates_from_euler_rates()
 }
 
 /// Time derivative of `body_rates_from_euler_rates(Theta)` along `Theta_dot`.
@@ -189,20 +262,7 @@ pub fn body_rates_from_euler_rates_dot(
     attitude: &Vector3<f64>,
     attitude_rate: &Vector3<f64>,
 ) -> Matrix3<f64> {
-    let (sf, cf) = attitude[0].dsin_cos();
-    let (st, ct) = attitude[1].dsin_cos();
-    let (df, dt) = (attitude_rate[0], attitude_rate[1]);
-    Matrix3::new(
-        0.0,
-        0.0,
-        -ct * dt,
-        0.0,
-        -sf * df,
-        cf * ct * df - sf * st * dt,
-        0.0,
-        -cf * df,
-        -sf * ct * df - cf * st * dt,
-    )
+    AttitudeTrig::new(attitude).body_rates_from_euler_rates_dot(attitude_rate)
 }
 
 /// Eq. 6: resultant of lift and gravity in the inertial frame, F = R_B^I z_u T - z_u m g_I.
@@ -211,12 +271,17 @@ pub fn resultant_force_world(
     attitude: &Vector3<f64>,
     thrust: f64,
 ) -> Vector3<f64> {
-    let (sf, cf) = attitude[0].dsin_cos();
-    let (st, ct) = attitude[1].dsin_cos();
-    let (sp, cp) = attitude[2].dsin_cos();
-    // Third column of eq. 7.
-    let body_z_world = Vector3::new(cf * st * cp + sf * sp, cf * st * sp - sf * cp, cf * ct);
-    body_z_world * thrust - Vector3::new(0.0, 0.0, vehicle.mass * vehicle.gravity)
+    resultant_force_world_trig(vehicle, &AttitudeTrig::new(attitude), thrust)
+}
+
+/// [`resultant_force_world`] from precomputed sines and cosines.
+#[inline]
+pub fn resultant_force_world_trig(
+    vehicle: &Vehicle,
+    trig: &AttitudeTrig,
+    thrust: f64,
+) -> Vector3<f64> {
+    trig.body_z_world() * thrust - Vector3::new(0.0, 0.0, vehicle.mass * vehicle.gravity)
 }
 
 /// Eq. 12's drift f_1 acceleration rows: -k v / m.
@@ -247,7 +312,8 @@ pub fn rigid_body_derivative(
     d_p: &Vector3<f64>,
     d_a: &Vector3<f64>,
 ) -> RigidBodyState {
-    let force = resultant_force_world(vehicle, &x.attitude, wrench.thrust);
+    let trig = AttitudeTrig::new(&x.attitude);
+    let force = resultant_force_world_trig(vehicle, &trig, wrench.thrust);
     let accel = drag_acceleration(vehicle, &x.velocity) + (force + d_p) / vehicle.mass;
     let w = &x.body_rates;
     let inv_i = Vector3::new(
@@ -260,7 +326,7 @@ pub fn rigid_body_derivative(
     RigidBodyState {
         position: x.velocity,
         velocity: accel,
-        attitude: euler_rates_from_body_rates(&x.attitude) * w,
+        attitude: trig.euler_rates_from_body_rates() * w,
         body_rates: rates_dot,
     }
 }

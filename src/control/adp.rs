@@ -19,8 +19,8 @@ use super::probing::{ProbingConfig, ProbingSignal};
 use super::riccati::error_riccati;
 use super::{ControlInput, ControlOutput, Controller, ControllerState};
 use crate::model::{
-    Vehicle, Wrench, drag_acceleration, euler_rates_from_body_rates, gyroscopic_acceleration,
-    resultant_force_world,
+    AttitudeTrig, Vehicle, Wrench, drag_acceleration, gyroscopic_acceleration,
+    resultant_force_world_trig,
 };
 use crate::telemetry::{ATTITUDE_BASIS_LEN, POSITION_BASIS_LEN};
 
@@ -538,8 +538,8 @@ impl Controller for AdpController {
         let force = force_d + force_e + force_r + Vector3::new(probe[0], probe[1], probe[2]); // eq. 77
 
         // --- Attitude resolution (Section 4.2) ---
-        let resolved =
-            resolve_attitude(v, &force, &x.attitude, self.roll_extraction, self.max_tilt);
+        let trig = AttitudeTrig::new(&x.attitude);
+        let resolved = resolve_attitude(v, &force, &trig, self.roll_extraction, self.max_tilt);
         let roll_acc = self.filter.acceleration(
             xs[layout::ROLL_FILTER],
             xs[layout::ROLL_FILTER + 1],
@@ -569,7 +569,7 @@ impl Controller for AdpController {
         let ew = x.body_rates - rates_d;
         let e2 = [ea[0], ea[1], ea[2], ew[0], ew[1], ew[2]];
         // f_e2 = f_2(x_2) + g_2 tau_d - x_2d'.
-        let angle_rates = euler_rates_from_body_rates(&x.attitude) * x.body_rates;
+        let angle_rates = trig.euler_rates_from_body_rates() * x.body_rates;
         let gyro = gyroscopic_acceleration(v, &x.body_rates);
         let mut f_e2 = [0.0; 6];
         for k in 0..3 {
@@ -601,7 +601,7 @@ impl Controller for AdpController {
 
         // --- Observers (eqs. 70, 83), driven by the applied force and torque ---
         if self.observers {
-            let applied_force = resultant_force_world(v, &x.attitude, out.actuation.wrench.thrust);
+            let applied_force = resultant_force_world_trig(v, &trig, out.actuation.wrench.thrust);
             let z1_dot = self.position_observer.z_dot(
                 &z1,
                 &x.velocity,

@@ -4,9 +4,7 @@
 use crate::math::DetMath;
 use nalgebra::Vector3;
 
-use crate::model::{
-    Vehicle, body_rates_from_euler_rates, body_rates_from_euler_rates_dot, gyroscopic_acceleration,
-};
+use crate::model::{AttitudeTrig, Vehicle, gyroscopic_acceleration};
 
 /// Which pitch the roll formula of eq. 82 uses (REFERENCE.md item 4).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
@@ -37,22 +35,21 @@ pub struct ResolvedAttitude {
 pub fn resolve_attitude(
     vehicle: &Vehicle,
     force: &Vector3<f64>,
-    attitude: &Vector3<f64>,
+    attitude: &AttitudeTrig,
     extraction: RollExtraction,
     max_tilt: f64,
 ) -> ResolvedAttitude {
     let mg = vehicle.mass * vehicle.gravity;
-    let (phi, theta, psi) = (attitude[0], attitude[1], attitude[2]);
     let lift_z = force[2] + mg;
-    let thrust = lift_z / (phi.dcos() * theta.dcos());
-    let (sp, cp) = psi.dsin_cos();
+    let thrust = lift_z / (attitude.cf * attitude.ct);
+    let (sp, cp) = (attitude.sp, attitude.cp);
     let denom = lift_z.max(0.05 * mg);
     let pitch = ((force[0] * cp + force[1] * sp) / denom)
         .datan()
         .clamp(-max_tilt, max_tilt);
     let c = match extraction {
         RollExtraction::DesiredPitch => pitch.dcos(),
-        RollExtraction::ActualPitch => theta.dcos(),
+        RollExtraction::ActualPitch => attitude.ct,
     };
     let roll = (c * (force[0] * sp - force[1] * cp) / denom)
         .datan()
@@ -71,8 +68,9 @@ pub fn desired_body_rates(
     attitude_d_rate: &Vector3<f64>,
     attitude_d_accel: &Vector3<f64>,
 ) -> (Vector3<f64>, Vector3<f64>) {
-    let m = body_rates_from_euler_rates(attitude_d);
-    let m_dot = body_rates_from_euler_rates_dot(attitude_d, attitude_d_rate);
+    let trig = AttitudeTrig::new(attitude_d);
+    let m = trig.body_rates_from_euler_rates();
+    let m_dot = trig.body_rates_from_euler_rates_dot(attitude_d_rate);
     (
         m * attitude_d_rate,
         m * attitude_d_accel + m_dot * attitude_d_rate,

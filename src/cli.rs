@@ -59,8 +59,9 @@ impl From<quadsim::scenario::ScenarioError> for CliError {
 #[derive(Parser, Debug)]
 #[command(name = "quadsim", version, about, long_about = None)]
 pub struct Cli {
+    /// No subcommand opens the interactive app (`quadsim gui`).
     #[command(subcommand)]
-    pub command: Command,
+    pub command: Option<Command>,
 }
 
 /// The subcommands.
@@ -79,6 +80,12 @@ pub enum Command {
         /// Print this built-in scenario's TOML.
         name: Option<String>,
     },
+    /// Open the interactive app (the default with no subcommand).
+    #[cfg(feature = "gui")]
+    Gui(quadsim::app::native::GuiArgs),
+    /// Render the app layout (or one panel) offscreen to a PNG, no window needed.
+    #[cfg(feature = "gui")]
+    Screenshot(quadsim::app::native::ScreenshotArgs),
 }
 
 /// Options shared by the simulation commands.
@@ -135,13 +142,40 @@ pub struct BenchArgs {
 
 /// Runs a parsed command line.
 pub fn dispatch(cli: Cli) -> Result<(), CliError> {
-    match cli.command {
+    let Some(command) = cli.command else {
+        return gui_or_help();
+    };
+    match command {
+        #[cfg(feature = "gui")]
+        Command::Gui(a) => quadsim::app::native::run_gui(&a).map_err(gui_error),
+        #[cfg(feature = "gui")]
+        Command::Screenshot(a) => quadsim::app::native::screenshot(&a).map_err(gui_error),
         Command::Run(a) => run(&a.common),
         Command::Learn(a) => learn(&a),
         Command::Compare(a) => compare(&a.common),
         Command::Bench(a) => bench(&a),
         Command::Scenarios { name } => scenarios(name.as_deref()),
     }
+}
+
+#[cfg(feature = "gui")]
+fn gui_error(e: quadsim::app::native::GuiError) -> CliError {
+    CliError {
+        code: e.code,
+        message: e.message,
+    }
+}
+
+#[cfg(feature = "gui")]
+fn gui_or_help() -> Result<(), CliError> {
+    quadsim::app::native::run_gui(&Default::default()).map_err(gui_error)
+}
+
+#[cfg(not(feature = "gui"))]
+fn gui_or_help() -> Result<(), CliError> {
+    Err(CliError::input(
+        "this build has no GUI (feature `gui`); run `quadsim --help` for the commands",
+    ))
 }
 
 fn load(common: &CommonArgs, default: &str) -> Result<Scenario, CliError> {

@@ -14,6 +14,8 @@ pub mod sim;
 pub mod telemetry;
 
 #[cfg(feature = "gui")]
+pub mod app;
+#[cfg(feature = "gui")]
 pub mod plots;
 #[cfg(feature = "gui")]
 pub mod render;

@@ -295,7 +295,7 @@ pub fn disturbance_force_plot_ui(ui: &mut egui::Ui, rec: &Recording, opts: &Plot
     for (k, axis) in XYZ.iter().enumerate() {
         signals.push(solid(format!("d_p,{axis}"), k, move |s: &Sample| s.d_p[k]));
         signals.push(dotted(
-            format!("d̂_p,{axis} (estimate)"),
+            format!("d_p,{axis} estimate"),
             k,
             move |s: &Sample| s.d_p_hat[k],
         ));
@@ -318,7 +318,7 @@ pub fn disturbance_torque_plot_ui(ui: &mut egui::Ui, rec: &Recording, opts: &Plo
     for (k, axis) in XYZ.iter().enumerate() {
         signals.push(solid(format!("d_a,{axis}"), k, move |s: &Sample| s.d_a[k]));
         signals.push(dotted(
-            format!("d̂_a,{axis} (estimate)"),
+            format!("d_a,{axis} estimate"),
             k,
             move |s: &Sample| s.d_a_hat[k],
         ));

@@ -1,0 +1,50 @@
+#!/usr/bin/env bash
+# Smoke test of the real window: start `quadsim gui` under Xvfb (software Vulkan), render 30 frames
+# while the simulation plays, save a screenshot of the window, exit, and check the PNG.
+#
+# Needs: apt-get install -y xvfb xauth libxkbcommon-x11-0 libxcursor1 libxi6 libx11-xcb1 \
+#                           mesa-vulkan-drivers libvulkan1
+# Usage: scripts/gui-smoke.sh [path/to/quadsim] [out.png]
+set -euo pipefail
+
+bin="${1:-${CARGO_TARGET_DIR:-target}/debug/quadsim}"
+out="${2:-$(mktemp -d)/gui-smoke.png}"
+frames="${FRAMES:-30}"
+
+if [ ! -x "$bin" ]; then
+    echo "gui-smoke: no quadsim binary at $bin (build it with cargo build first)" >&2
+    exit 1
+fi
+for tool in xvfb-run python3; do
+    command -v "$tool" >/dev/null || { echo "gui-smoke: $tool is missing" >&2; exit 1; }
+done
+
+export XDG_RUNTIME_DIR="${XDG_RUNTIME_DIR:-$(mktemp -d)}"
+chmod 700 "$XDG_RUNTIME_DIR"
+# Keep the smoke test from reading or writing the user's remembered UI state.
+export XDG_DATA_HOME="$(mktemp -d)"
+rm -f "$out"
+
+timeout 120 xvfb-run -a -s "-screen 0 1280x800x24" \
+    "$bin" gui paper-tracking --play --frames "$frames" --screenshot "$out"
+
+python3 - "$out" <<'PY'
+import struct, sys, zlib
+path = sys.argv[1]
+data = open(path, "rb").read()
+assert data[:8] == b"\x89PNG\r\n\x1a\n", f"{path}: not a PNG"
+w, h = struct.unpack(">II", data[16:24])
+assert w >= 640 and h >= 400, f"{path}: {w}x{h} is smaller than the window"
+# Decode enough to check the frame is not blank (one colour everywhere).
+pos, idat = 8, b""
+while pos < len(data):
+    n = struct.unpack(">I", data[pos:pos + 4])[0]
+    kind = data[pos + 4:pos + 8]
+    if kind == b"IDAT":
+        idat += data[pos + 8:pos + 8 + n]
+    pos += 12 + n
+raw = zlib.decompress(idat)
+distinct = len(set(raw[i:i + 3] for i in range(1, min(len(raw), 4 * w * 200), 7)))
+assert distinct > 20, f"{path}: looks blank ({distinct} distinct colours sampled)"
+print(f"gui-smoke: OK, {path} is {w}x{h} with {distinct} distinct colours sampled")
+PY

@@ -1,0 +1,256 @@
+//! Native file operations of the app (paths typed into the Files menu): open/save the scenario
+//! TOML, export the recording (CSV) and metrics (JSON), load/save critic weights, save a
+//! screenshot of the window. Not built for the web.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex};
+
+use eframe::egui;
+
+use super::QuadsimApp;
+use crate::export::{metrics_json, write_csv};
+use crate::render::{RgbaImage, write_png};
+use crate::scenario::Scenario;
+
+/// A screenshot the window was asked for: where it goes and, once written, the outcome.
+pub type ScreenshotResult = Arc<Mutex<Option<Result<PathBuf, String>>>>;
+
+fn write_text(path: &Path, text: &str) -> Result<(), String> {
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    }
+    std::fs::write(path, text).map_err(|e| format!("{}: {e}", path.display()))
+}
+
+/// An egui screenshot as an [`RgbaImage`].
+pub fn rgba_of(image: &egui::ColorImage) -> RgbaImage {
+    let mut pixels = Vec::with_capacity(image.pixels.len() * 4);
+    for c in &image.pixels {
+        pixels.extend_from_slice(&c.to_srgba_unmultiplied());
+    }
+    RgbaImage {
+        width: image.size[0] as u32,
+        height: image.size[1] as u32,
+        pixels,
+    }
+}
+
+/// Asks the window for a screenshot of the next frame and writes it to `path` as PNG; the outcome
+/// lands in the returned slot.
+pub fn request_screenshot(ctx: &egui::Context, path: PathBuf) -> ScreenshotResult {
+    let slot: ScreenshotResult = Arc::new(Mutex::new(None));
+    let out = slot.clone();
+    let repaint = ctx.clone();
+    ctx.request_screenshot(move |image| {
+        let result = write_png(&path, &rgba_of(&image))
+            .map(|_| path.clone())
+            .map_err(|e| e.to_string());
+        if let Ok(mut s) = out.lock() {
+            *s = Some(result);
+        }
+        repaint.request_repaint();
+    });
+    ctx.request_repaint();
+    slot
+}
+
+impl QuadsimApp {
+    /// Opens the scenario TOML at the scenario path and resets.
+    pub fn open_scenario_file(&mut self) {
+        let path = PathBuf::from(self.ui_state.paths.scenario.trim());
+        match Scenario::from_path(&path) {
+            Ok(s) => {
+                self.load_scenario(s);
+                self.set_info(format!("opened {}", path.display()));
+            }
+            Err(e) => self.set_error(e.to_string()),
+        }
+    }
+
+    /// Saves the running scenario as TOML at the scenario path.
+    pub fn save_scenario_file(&mut self) {
+        let path = PathBuf::from(self.ui_state.paths.scenario.trim());
+        let mut s = self.scenario.clone();
+        if let Err(e) = self.relocate_weights_file(&mut s, &path) {
+            self.set_error(e);
+            return;
+        }
+        let result = s
+            .to_toml_string()
+            .map_err(|e| e.to_string())
+            .and_then(|text| write_text(&path, &text));
+        match result {
+            Ok(()) => self.set_info(format!("saved {}", path.display())),
+            Err(e) => self.set_error(e),
+        }
+    }
+
+    /// Makes the scenario's weights file resolve from `path`'s folder: a file on disk is written
+    /// absolute; an embedded one (built-in scenarios) is copied next to the saved scenario.
+    fn relocate_weights_file(&self, s: &mut Scenario, path: &Path) -> Result<(), String> {
+        let Some(w) = s.controller.weights_file.clone() else {
+            return Ok(());
+        };
+        let resolved = s.resolve_path(&w);
+        if resolved.starts_with("<embedded>") {
+            let text = s.read_referenced(&w).map_err(|e| e.to_string())?;
+            let name = resolved
+                .file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_else(|| "weights.json".into());
+            let dir = path.parent().unwrap_or(Path::new(""));
+            let target = dir.join(&name);
+            if !target.exists() {
+                write_text(&target, &text)?;
+            }
+            s.controller.weights_file = Some(name);
+        } else if let Ok(abs) = std::fs::canonicalize(&resolved) {
+            s.controller.weights_file = Some(abs.display().to_string());
+        }
+        Ok(())
+    }
+
+    /// Writes the recording as CSV.
+    pub fn export_csv(&mut self) {
+        let path = PathBuf::from(self.ui_state.paths.csv.trim());
+        let mut buf = Vec::new();
+        let result = write_csv(self.sim.recording(), &mut buf)
+            .map_err(|e| e.to_string())
+            .and_then(|_| {
+                std::fs::File::create(&path)
+                    .and_then(|mut f| f.write_all(&buf))
+                    .map_err(|e| format!("{}: {e}", path.display()))
+            });
+        match result {
+            Ok(()) => self.set_info(format!(
+                "{} samples written to {}",
+                self.sim.recording().len(),
+                path.display()
+            )),
+            Err(e) => self.set_error(e),
+        }
+    }
+
+    /// Writes the metrics (and the comparison's, if on) as JSON.
+    pub fn export_metrics(&mut self) {
+        let path = PathBuf::from(self.ui_state.paths.metrics.trim());
+        let text = match &self.ghost {
+            None => metrics_json(&self.sim.metrics()),
+            Some(g) => serde_json::to_string_pretty(&serde_json::json!({
+                "run": self.sim.metrics(),
+                "comparison": { "kind": g.kind.label(), "metrics": g.sim.metrics(),
+                                "failure": g.sim.failure().map(|e| e.to_string()) },
+            }))
+            .unwrap_or_default(),
+        };
+        match write_text(&path, &text) {
+            Ok(()) => self.set_info(format!("metrics written to {}", path.display())),
+            Err(e) => self.set_error(e),
+        }
+    }
+
+    /// Saves the current critic weights (the format `quadsim learn` writes).
+    pub fn save_weights(&mut self) {
+        let path = PathBuf::from(self.ui_state.paths.weights.trim());
+        let result = serde_json::to_string_pretty(&self.sim.weights())
+            .map_err(|e| e.to_string())
+            .and_then(|t| write_text(&path, &t));
+        match result {
+            Ok(()) => self.set_info(format!(
+                "weights at t = {:.1} s written to {}",
+                self.sim.time(),
+                path.display()
+            )),
+            Err(e) => self.set_error(e),
+        }
+    }
+
+    /// Uses the weights file at the weights path as the initial weights (takes effect on reset).
+    pub fn load_weights(&mut self) {
+        let path = PathBuf::from(self.ui_state.paths.weights.trim());
+        match std::fs::canonicalize(&path) {
+            Ok(abs) => {
+                self.draft.controller.weights_file = Some(abs.display().to_string());
+                self.set_info(format!(
+                    "weights {} will be used from the next reset",
+                    path.display()
+                ));
+            }
+            Err(e) => self.set_error(format!("{}: {e}", path.display())),
+        }
+    }
+
+    /// The Files menu.
+    pub fn files_ui(&mut self, ui: &mut egui::Ui) {
+        ui.set_min_width(330.0);
+        let path_row = |ui: &mut egui::Ui, label: &str, value: &mut String| {
+            let l = ui.label(label);
+            ui.add(egui::TextEdit::singleline(value).desired_width(200.0))
+                .labelled_by(l.id);
+        };
+        egui::Grid::new("files").num_columns(3).show(ui, |ui| {
+            let p = &mut self.ui_state.paths;
+            path_row(ui, "scenario TOML", &mut p.scenario);
+            let (open, save) = ui
+                .horizontal(|ui| (ui.button("Open").clicked(), ui.button("Save").clicked()))
+                .inner;
+            ui.end_row();
+            let p = &mut self.ui_state.paths;
+            path_row(ui, "recording CSV", &mut p.csv);
+            let csv = ui.button("Export").clicked();
+            ui.end_row();
+            let p = &mut self.ui_state.paths;
+            path_row(ui, "metrics JSON", &mut p.metrics);
+            let metrics = ui.button("Export").clicked();
+            ui.end_row();
+            let p = &mut self.ui_state.paths;
+            path_row(ui, "weights JSON", &mut p.weights);
+            let (load_w, save_w) = ui
+                .horizontal(|ui| (ui.button("Load").clicked(), ui.button("Save").clicked()))
+                .inner;
+            ui.end_row();
+            let p = &mut self.ui_state.paths;
+            path_row(ui, "screenshot PNG", &mut p.screenshot);
+            let shot = ui.button("Save").clicked();
+            ui.end_row();
+            if open {
+                self.open_scenario_file();
+            }
+            if save {
+                self.save_scenario_file();
+            }
+            if csv {
+                self.export_csv();
+            }
+            if metrics {
+                self.export_metrics();
+            }
+            if load_w {
+                self.load_weights();
+            }
+            if save_w {
+                self.save_weights();
+            }
+            if shot {
+                let path = PathBuf::from(self.ui_state.paths.screenshot.trim());
+                self.pending_screenshot = Some(request_screenshot(ui.ctx(), path));
+                ui.close();
+            }
+        });
+    }
+
+    /// Reports a finished window screenshot in the status bar.
+    pub(crate) fn poll_screenshot(&mut self) -> Option<Result<PathBuf, String>> {
+        let done = self
+            .pending_screenshot
+            .as_ref()
+            .and_then(|slot| slot.lock().ok().and_then(|mut s| s.take()))?;
+        self.pending_screenshot = None;
+        match &done {
+            Ok(p) => self.set_info(format!("screenshot saved to {}", p.display())),
+            Err(e) => self.set_error(format!("screenshot: {e}")),
+        }
+        Some(done)
+    }
+}

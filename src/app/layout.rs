@@ -1,0 +1,407 @@
+//! The app layout: toolbar, tuning panel, 3D view, plot panels, metrics, timeline, status bar.
+//! The same functions draw the window and the headless screenshot (`quadsim screenshot`).
+
+use std::sync::Arc;
+
+use eframe::egui::{self, Color32, RichText};
+use serde::{Deserialize, Serialize};
+
+use super::QuadsimApp;
+use crate::plots::{self, PlotOptions};
+use crate::render::{SceneFrame, scene_ui};
+use crate::sim::Metrics;
+
+/// Which plot groups the plot panel shows.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct PlotGroups {
+    /// Critic weights W_c1, W_c2.
+    pub weights: bool,
+    /// d_p, d_a and their estimates.
+    pub disturbances: bool,
+    /// Position and attitude with their references.
+    pub states: bool,
+    /// Tracking errors.
+    pub errors: bool,
+    /// PWM and HJB residual.
+    pub pwm_hjb: bool,
+}
+
+impl Default for PlotGroups {
+    fn default() -> Self {
+        Self {
+            weights: true,
+            disturbances: true,
+            states: true,
+            errors: true,
+            pwm_hjb: true,
+        }
+    }
+}
+
+/// One panel of the layout (`quadsim screenshot --view`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum View {
+    /// The whole layout.
+    All,
+    /// The 3D view only.
+    Scene,
+    /// Critic weights.
+    Weights,
+    /// Disturbances and estimates.
+    Disturbances,
+    /// Tracking errors.
+    Errors,
+    /// PWM and HJB residual.
+    Pwm,
+}
+
+type PlotFn = fn(&mut egui::Ui, &crate::telemetry::Recording, &PlotOptions<'_>);
+
+/// Most points per plotted line: a plot is a few hundred pixels wide, so more would not show.
+pub const PLOT_MAX_POINTS: usize = 800;
+
+const ERROR_COLOR: Color32 = Color32::from_rgb(255, 110, 100);
+
+impl PlotGroups {
+    fn rows(&self) -> Vec<[PlotFn; 2]> {
+        let mut rows: Vec<[PlotFn; 2]> = Vec::new();
+        if self.weights {
+            rows.push([
+                plots::position_critic_weights_plot_ui,
+                plots::attitude_critic_weights_plot_ui,
+            ]);
+        }
+        if self.disturbances {
+            rows.push([
+                plots::disturbance_force_plot_ui,
+                plots::disturbance_torque_plot_ui,
+            ]);
+        }
+        if self.states {
+            rows.push([plots::position_plot_ui, plots::attitude_plot_ui]);
+        }
+        if self.errors {
+            rows.push([plots::position_error_plot_ui, plots::attitude_error_plot_ui]);
+        }
+        if self.pwm_hjb {
+            rows.push([plots::pwm_plot_ui, plots::hjb_residual_plot_ui]);
+        }
+        rows
+    }
+}
+
+impl QuadsimApp {
+    /// The time the views show: the cursor, or the latest sample.
+    pub fn view_time(&self) -> f64 {
+        self.controls.cursor_t.unwrap_or(self.sim.time())
+    }
+
+    pub(crate) fn request_fit(&mut self) {
+        self.fit_pending = true;
+    }
+
+    /// The 3D frame at the view time (main run, reference, ghost).
+    pub fn scene_frame(&self) -> SceneFrame {
+        let rec = self.sim.recording();
+        let index = self.controls.cursor_t.and_then(|t| rec.index_at(t));
+        let frame = SceneFrame::from_recording(rec, index, &self.reference_path);
+        match &self.ghost {
+            Some(g) => frame.with_ghost(g.sim.recording(), Some(self.view_time())),
+            None => frame,
+        }
+    }
+
+    /// The whole app layout (no stepping: [`QuadsimApp::frame_ui`] steps and then calls this).
+    pub fn layout_ui(&mut self, ui: &mut egui::Ui) {
+        egui::Panel::top("toolbar").show(ui, |ui| {
+            ui.add_space(2.0);
+            self.run_controls_ui(ui);
+            self.presets_ui(ui);
+        });
+        egui::Panel::bottom("status").show(ui, |ui| self.status_bar_ui(ui));
+        egui::Panel::bottom("timeline").show(ui, |ui| self.timeline_ui(ui));
+        if self.ui_state.tuning_open {
+            egui::Panel::left("tuning")
+                .resizable(true)
+                .default_size(330.0)
+                .size_range(220.0..=600.0)
+                .show(ui, |ui| self.tuning_ui(ui));
+        }
+        egui::CentralPanel::default().show(ui, |ui| {
+            let avail = ui.available_size();
+            let left_w = (avail.x * 0.42).clamp(200.0, 700.0);
+            ui.horizontal_top(|ui| {
+                ui.allocate_ui_with_layout(
+                    egui::vec2(left_w, avail.y),
+                    egui::Layout::top_down(egui::Align::Min),
+                    |ui| {
+                        let metrics_h = if self.ghost.is_some() { 190.0 } else { 170.0 };
+                        let scene_h = (avail.y - metrics_h).max(120.0);
+                        self.scene_panel_ui(ui, egui::vec2(left_w, scene_h));
+                        ui.separator();
+                        self.metrics_ui(ui);
+                    },
+                );
+                ui.separator();
+                ui.vertical(|ui| self.plots_panel_ui(ui));
+            });
+        });
+        let ctx = ui.ctx().clone();
+        self.help_ui(&ctx);
+    }
+
+    /// One panel alone, filling `ui` (for `quadsim screenshot --view`).
+    pub fn view_ui(&mut self, ui: &mut egui::Ui, view: View) {
+        let size = ui.available_size();
+        let rows: Vec<[PlotFn; 2]> = match view {
+            View::All => return self.layout_ui(ui),
+            View::Scene => return self.scene_panel_ui(ui, size),
+            View::Weights => PlotGroups {
+                weights: true,
+                disturbances: false,
+                states: false,
+                errors: false,
+                pwm_hjb: false,
+            }
+            .rows(),
+            View::Disturbances => vec![[
+                plots::disturbance_force_plot_ui,
+                plots::disturbance_torque_plot_ui,
+            ]],
+            View::Errors => vec![[plots::position_error_plot_ui, plots::attitude_error_plot_ui]],
+            View::Pwm => vec![[plots::pwm_plot_ui, plots::hjb_residual_plot_ui]],
+        };
+        self.plot_rows_ui(ui, &rows, size.y);
+    }
+
+    /// The 3D view with its camera controls (drag: orbit; right/middle/shift-drag: pan; scroll:
+    /// zoom).
+    pub fn scene_panel_ui(&mut self, ui: &mut egui::Ui, size: egui::Vec2) {
+        let frame = self.scene_frame();
+        ui.horizontal(|ui| {
+            ui.label(RichText::new("3D view").strong());
+            if ui.button("Fit path").on_hover_text("F").clicked() {
+                self.fit_pending = true;
+            }
+            ui.checkbox(&mut self.ui_state.follow_vehicle, "Follow vehicle");
+            ui.weak("path colour = |e₁|");
+        });
+        if self.fit_pending {
+            self.camera.fit(&frame.bounds());
+            self.fit_pending = false;
+        }
+        if self.ui_state.follow_vehicle
+            && let Some(v) = &frame.vehicle
+        {
+            self.camera.target = v.position;
+        }
+        let size = egui::vec2(size.x, (size.y - 24.0).max(60.0));
+        let response = scene_ui(
+            ui,
+            egui::Id::unique("main 3d view"),
+            size,
+            Arc::new(frame),
+            self.camera,
+        );
+        let response =
+            response.on_hover_text_at_pointer("drag: orbit · right-drag: pan · scroll: zoom");
+        let pan = response.dragged_by(egui::PointerButton::Secondary)
+            || response.dragged_by(egui::PointerButton::Middle)
+            || (response.dragged_by(egui::PointerButton::Primary)
+                && ui.input(|i| i.modifiers.shift));
+        let delta = response.drag_delta();
+        if pan {
+            let ppp = ui.ctx().pixels_per_point();
+            self.camera
+                .pan(delta.x * ppp, delta.y * ppp, response.rect.height() * ppp);
+            self.ui_state.follow_vehicle = false;
+        } else if response.dragged_by(egui::PointerButton::Primary) {
+            self.camera.orbit(-delta.x * 0.008, delta.y * 0.008);
+        }
+        if response.hovered() {
+            let scroll = ui.input(|i| i.smooth_scroll_delta.y);
+            if scroll != 0.0 {
+                self.camera.zoom((-scroll * 0.003).exp());
+            }
+        }
+        if !self.has_renderer {
+            ui.painter().text(
+                response.rect.center(),
+                egui::Align2::CENTER_CENTER,
+                "3D view needs the wgpu renderer",
+                egui::FontId::proportional(14.0),
+                Color32::GRAY,
+            );
+        }
+    }
+
+    fn plot_options(&self, height: f32) -> PlotOptions<'_> {
+        PlotOptions {
+            w_c1_optimal: self.sim.riccati_w_c1(),
+            ghost: self.ghost.as_ref().map(|g| g.sim.recording()),
+            cursor_t: Some(self.view_time()),
+            window_s: self.controls.window.seconds(),
+            max_points: PLOT_MAX_POINTS,
+            height,
+            link_group: Some(egui::Id::unique("quadsim time axis")),
+            ..Default::default()
+        }
+    }
+
+    fn plot_rows_ui(&self, ui: &mut egui::Ui, rows: &[[PlotFn; 2]], avail_h: f32) {
+        if rows.is_empty() {
+            ui.weak("no plots selected");
+            return;
+        }
+        // Title and spacing take about 26 points per row.
+        let h = (avail_h / rows.len() as f32 - 26.0).max(60.0);
+        let opts = self.plot_options(h);
+        let rec = self.sim.recording();
+        for row in rows {
+            ui.columns(2, |cols| {
+                for (col, f) in cols.iter_mut().zip(row) {
+                    f(col, rec, &opts);
+                }
+            });
+        }
+    }
+
+    /// The plot panel: group toggles and the selected plots, fitted to the height.
+    pub fn plots_panel_ui(&mut self, ui: &mut egui::Ui) {
+        ui.horizontal_wrapped(|ui| {
+            ui.label(RichText::new("Plots").strong());
+            let g = &mut self.ui_state.plots;
+            ui.checkbox(&mut g.weights, "weights");
+            ui.checkbox(&mut g.disturbances, "disturbances");
+            ui.checkbox(&mut g.states, "states");
+            ui.checkbox(&mut g.errors, "errors");
+            ui.checkbox(&mut g.pwm_hjb, "PWM / HJB");
+            if self.ghost.is_some() {
+                ui.weak("dashed: comparison run");
+            }
+        });
+        let rows = self.ui_state.plots.rows();
+        let h = ui.available_height();
+        self.plot_rows_ui(ui, &rows, h);
+    }
+
+    /// Both runs' metrics side by side.
+    pub fn metrics_ui(&mut self, ui: &mut egui::Ui) {
+        let m = self.sim.metrics();
+        let g = self
+            .ghost
+            .as_ref()
+            .map(|g| (g.kind.label(), g.sim.metrics(), g));
+        ui.horizontal(|ui| {
+            ui.label(RichText::new("Metrics").strong());
+            ui.weak(format!("steady window t ≥ {:.0} s", m.steady_window_start));
+        });
+        let e_now = self.sim.latest().position_error_norm();
+        type Row = (&'static str, fn(&Metrics) -> String);
+        let rows: [Row; 6] = [
+            ("steady RMS e x,y,z [mm]", |m| mm3(m.position_rms_steady)),
+            ("steady max |e| x,y,z [mm]", |m| {
+                mm3(m.position_max_abs_steady)
+            }),
+            ("RMS e x,y,z (all) [mm]", |m| mm3(m.position_rms)),
+            ("steady yaw RMS [deg]", |m| {
+                format!("{:.3}", m.yaw_rms_steady.to_degrees())
+            }),
+            ("d_p estimate RMS err [N]", |m| {
+                let v = m.d_p_estimation_rms;
+                format!("{:.3}, {:.3}, {:.3}", v[0], v[1], v[2])
+            }),
+            ("PWM saturated [%]", |m| {
+                format!("{:.2}", 100.0 * m.saturated_fraction)
+            }),
+        ];
+        egui::Grid::new("metrics")
+            .striped(true)
+            .num_columns(3)
+            .show(ui, |ui| {
+                ui.label("");
+                ui.label(RichText::new("this run").strong());
+                if let Some((label, ..)) = &g {
+                    ui.label(RichText::new(format!("comparison: {label}")).strong());
+                }
+                ui.end_row();
+                ui.label("|e₁| now [mm]");
+                ui.monospace(format!("{:.2}", 1e3 * e_now));
+                if let Some((_, _, run)) = &g {
+                    ui.monospace(format!(
+                        "{:.2}",
+                        1e3 * run.sim.latest().position_error_norm()
+                    ));
+                }
+                ui.end_row();
+                for (name, f) in rows {
+                    ui.label(name);
+                    ui.monospace(f(&m));
+                    if let Some((_, gm, _)) = &g {
+                        ui.monospace(f(gm));
+                    }
+                    ui.end_row();
+                }
+            });
+        if let Some((_, _, run)) = &g
+            && let Some(e) = run.sim.failure()
+        {
+            ui.label(
+                RichText::new(format!("comparison run stopped: {e}"))
+                    .color(ERROR_COLOR)
+                    .small(),
+            );
+        }
+    }
+
+    /// Sim time, real-time factor, metrics, learning phase and the last notice.
+    pub fn status_bar_ui(&mut self, ui: &mut egui::Ui) {
+        ui.horizontal_wrapped(|ui| {
+            let t = self.sim.time();
+            ui.monospace(format!("t = {t:7.2} / {:.0} s", self.scenario.run.duration));
+            ui.separator();
+            let rtf = if self.controls.playing || self.controls.run_target.is_some() {
+                format!("{:.2}× real time", self.controls.rtf)
+            } else {
+                "paused".to_string()
+            };
+            ui.monospace(rtf)
+                .on_hover_text(if self.controls.budget_limited {
+                    "limited by the per-frame step budget"
+                } else {
+                    "simulated seconds per wall second"
+                });
+            ui.separator();
+            let m = self.sim.metrics();
+            ui.monospace(format!(
+                "|e₁| {:.2} mm · steady RMS {} mm",
+                1e3 * self.sim.latest().position_error_norm(),
+                mm3(m.position_rms_steady)
+            ));
+            ui.separator();
+            ui.label(format!("phase: {}", self.learning_phase()));
+            ui.separator();
+            let mut tuning = self.ui_state.tuning_open;
+            if ui.checkbox(&mut tuning, "tuning panel").changed() {
+                self.ui_state.tuning_open = tuning;
+            }
+            if let Some(e) = self.sim.failure() {
+                ui.separator();
+                ui.label(RichText::new(format!("stopped: {e}")).color(ERROR_COLOR));
+            } else if let Some(n) = &self.notice {
+                ui.separator();
+                let color = if n.error {
+                    ERROR_COLOR
+                } else {
+                    ui.visuals().weak_text_color()
+                };
+                ui.label(RichText::new(&n.text).color(color));
+            }
+        });
+    }
+}
+
+fn mm3(v: [f64; 3]) -> String {
+    format!("{:.2}, {:.2}, {:.2}", 1e3 * v[0], 1e3 * v[1], 1e3 * v[2])
+}

@@ -1,0 +1,525 @@
+//! The interactive app: the simulation runs live inside the egui frame loop while the user tunes
+//! the scenario, compares against a ghost run and inspects telemetry.
+//!
+//! The app core is platform-neutral (it also builds for `wasm32-unknown-unknown`): no threads, no
+//! `std::fs`, no `std::time::Instant` here. Files live in [`files`] and the native window and the
+//! headless screenshot in `native`, both behind `cfg(not(target_arch = "wasm32"))`.
+//!
+//! Data flow: [`QuadsimApp::draft`] (what the tuning panel edits) -> validated -> the running
+//! [`Simulation`] (and the ghost's) via `apply_live` -> telemetry -> views (3D scene, plots,
+//! status bar). Views read telemetry only.
+
+pub mod controls;
+#[cfg(not(target_arch = "wasm32"))]
+pub mod files;
+pub mod ghost;
+pub mod layout;
+#[cfg(not(target_arch = "wasm32"))]
+pub mod native;
+pub mod tuning;
+
+use std::collections::BTreeMap;
+
+use eframe::egui;
+use serde::{Deserialize, Serialize};
+
+use crate::render::{OrbitCamera, SceneCallbackResources};
+use crate::scenario::{DEFAULT_SCENARIO, Scenario, ScenarioError};
+use crate::sim::{SimError, Simulation};
+
+pub use controls::{RunControls, TimeWindow};
+pub use ghost::{GhostKind, GhostRun};
+pub use layout::PlotGroups;
+
+/// The presets offered one click away (built-in scenario name, button text).
+pub const PRESETS: [(&str, &str); 4] = [
+    ("paper-learning", "Paper: learning"),
+    ("paper-tracking", "Paper: tracking"),
+    ("paper-no-observers", "No observers"),
+    ("strong-disturbance", "Strong disturbance"),
+];
+
+/// UI state remembered between sessions (eframe storage; local storage on the web).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(default)]
+pub struct UiState {
+    /// The scenario being tuned, as TOML.
+    pub scenario_toml: Option<String>,
+    /// Simulated seconds per wall second.
+    pub speed: f64,
+    /// Step as fast as the frame budget allows.
+    pub max_speed: bool,
+    /// Plot time window.
+    pub window: TimeWindow,
+    /// Keep the camera on the vehicle.
+    pub follow_vehicle: bool,
+    /// Which plot groups are shown.
+    pub plots: PlotGroups,
+    /// Whether the tuning panel is open.
+    pub tuning_open: bool,
+    /// Whether the comparison run is on.
+    pub ghost_on: bool,
+    /// Its difference.
+    pub ghost_kind: GhostKind,
+    /// File paths of the Files menu.
+    pub paths: FilePaths,
+}
+
+impl Default for UiState {
+    fn default() -> Self {
+        Self {
+            scenario_toml: None,
+            speed: 1.0,
+            max_speed: false,
+            window: TimeWindow::Sliding(10.0),
+            follow_vehicle: false,
+            plots: PlotGroups::default(),
+            tuning_open: true,
+            ghost_on: false,
+            ghost_kind: GhostKind::default(),
+            paths: FilePaths::default(),
+        }
+    }
+}
+
+/// Paths typed into the Files menu (native only; the web build hides it).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(default)]
+pub struct FilePaths {
+    /// Scenario TOML to open or save.
+    pub scenario: String,
+    /// Recording CSV.
+    pub csv: String,
+    /// Metrics JSON.
+    pub metrics: String,
+    /// Screenshot PNG (the default of `quadsim screenshot --out`).
+    pub screenshot: String,
+    /// Critic weights JSON (load/save).
+    pub weights: String,
+}
+
+impl Default for FilePaths {
+    fn default() -> Self {
+        Self {
+            scenario: "scenario.toml".into(),
+            csv: "recording.csv".into(),
+            metrics: "metrics.json".into(),
+            screenshot: "app.png".into(),
+            weights: "learned-weights.json".into(),
+        }
+    }
+}
+
+/// Screen rectangles (points) of the controls an external driver clicks (the web demo's tests).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ControlRects {
+    /// Play/pause button.
+    pub play_pause: Option<egui::Rect>,
+    /// Observers on/off toggle.
+    pub observers_toggle: Option<egui::Rect>,
+    /// Reset button.
+    pub reset: Option<egui::Rect>,
+    /// Copy-link button.
+    pub copy_link: Option<egui::Rect>,
+}
+
+/// A note shown in the status bar.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Notice {
+    /// The text.
+    pub text: String,
+    /// Whether it reports a failure.
+    pub error: bool,
+}
+
+/// The app.
+pub struct QuadsimApp {
+    /// The scenario the simulation runs (always valid).
+    pub scenario: Scenario,
+    /// The scenario the tuning panel edits; applied when valid.
+    pub draft: Scenario,
+    /// Validation messages of the draft, by field path.
+    pub field_errors: BTreeMap<String, String>,
+    /// Fields changed since the last reset that only take effect after one.
+    pub pending_reset: Vec<&'static str>,
+    /// The simulation.
+    pub sim: Simulation,
+    /// The comparison run, if enabled.
+    pub ghost: Option<GhostRun>,
+    /// Run controls (play, speed, cursor, budget).
+    pub controls: RunControls,
+    /// The 3D camera.
+    pub camera: OrbitCamera,
+    /// Remembered UI state.
+    pub ui_state: UiState,
+    /// Whether the keyboard help overlay is shown.
+    pub show_help: bool,
+    /// Last status note.
+    pub notice: Option<Notice>,
+    /// Control rectangles of the last frame.
+    pub rects: ControlRects,
+    /// Reference path over the whole horizon (cache, world frame).
+    reference_path: Vec<[f64; 3]>,
+    /// Whether the camera should frame the path on the next frame.
+    fit_pending: bool,
+    /// Text of the "jump to time" field.
+    pub jump_text: String,
+    /// Base of the shareable link (`copy link`).
+    pub link_base: String,
+    /// Whether the app runs in a window with a wgpu renderer (3D view available).
+    pub has_renderer: bool,
+    /// Native: frames to run before exiting, and where to save a screenshot first.
+    #[cfg(not(target_arch = "wasm32"))]
+    pub auto_exit: Option<native::AutoExit>,
+    /// Native: a window screenshot on its way to disk.
+    #[cfg(not(target_arch = "wasm32"))]
+    pub pending_screenshot: Option<files::ScreenshotResult>,
+}
+
+impl QuadsimApp {
+    /// The app on `scenario` (falls back to the default scenario if it cannot start).
+    pub fn new(scenario: Scenario, ui_state: UiState) -> Self {
+        let (scenario, sim, notice) = match Simulation::new(&scenario) {
+            Ok(sim) => (scenario, sim, None),
+            Err(e) => {
+                let fallback = default_scenario();
+                // The built-in default always starts (tests/paper.rs runs it).
+                #[allow(clippy::expect_used)]
+                let sim = Simulation::new(&fallback).expect("the built-in default scenario starts");
+                (
+                    fallback,
+                    sim,
+                    Some(Notice {
+                        text: format!("could not start {}: {e}", scenario.name),
+                        error: true,
+                    }),
+                )
+            }
+        };
+        let controls = RunControls::new(&ui_state);
+        let mut app = Self {
+            draft: scenario.clone(),
+            scenario,
+            field_errors: BTreeMap::new(),
+            pending_reset: Vec::new(),
+            sim,
+            ghost: None,
+            controls,
+            camera: OrbitCamera::default(),
+            show_help: false,
+            notice,
+            rects: ControlRects::default(),
+            reference_path: Vec::new(),
+            fit_pending: true,
+            jump_text: String::new(),
+            link_base: "https://quadsim.example/".into(),
+            has_renderer: false,
+            #[cfg(not(target_arch = "wasm32"))]
+            auto_exit: None,
+            #[cfg(not(target_arch = "wasm32"))]
+            pending_screenshot: None,
+            ui_state,
+        };
+        app.refresh_reference_path();
+        if app.ui_state.ghost_on {
+            app.set_ghost(Some(app.ui_state.ghost_kind));
+        }
+        app
+    }
+
+    /// The app inside eframe: installs the 3D view's GPU resources and restores the UI state;
+    /// `scenario` (a command-line argument) overrides the remembered one.
+    pub fn from_creation_context(
+        cc: &eframe::CreationContext<'_>,
+        scenario: Option<Scenario>,
+    ) -> Self {
+        let ui_state: UiState = cc
+            .storage
+            .and_then(|s| eframe::get_value(s, eframe::APP_KEY))
+            .unwrap_or_default();
+        let scenario = scenario
+            .or_else(|| {
+                ui_state
+                    .scenario_toml
+                    .as_deref()
+                    .and_then(|t| Scenario::from_toml_str(t, "remembered scenario").ok())
+                    .map(|mut s| {
+                        // Relative paths of the remembered scenario resolve like built-ins.
+                        s.base_dir = Scenario::builtin(DEFAULT_SCENARIO)
+                            .ok()
+                            .and_then(|b| b.base_dir);
+                        s
+                    })
+            })
+            .unwrap_or_else(default_scenario);
+        let mut app = Self::new(scenario, ui_state);
+        if let Some(rs) = cc.wgpu_render_state.as_ref() {
+            SceneCallbackResources::install_in_render_state(rs);
+            app.has_renderer = true;
+        }
+        app
+    }
+
+    /// Simulated time, s.
+    pub fn time(&self) -> f64 {
+        self.sim.time()
+    }
+
+    /// Whether the simulation is playing.
+    pub fn running(&self) -> bool {
+        self.controls.playing
+    }
+
+    fn refresh_reference_path(&mut self) {
+        let d = self.scenario.run.duration;
+        self.reference_path = self.sim.reference_path(0.0, d, 2000);
+    }
+
+    /// Restarts both runs from t = 0 on the current (valid) scenario.
+    pub fn reset(&mut self) {
+        match Simulation::new(&self.scenario) {
+            Ok(sim) => {
+                self.sim = sim;
+                self.pending_reset.clear();
+                self.notice = None;
+            }
+            Err(e) => self.set_error(format!("reset failed: {e}")),
+        }
+        let kind = self.ghost.as_ref().map(|g| g.kind);
+        self.set_ghost(kind);
+        self.controls.on_reset();
+        self.refresh_reference_path();
+    }
+
+    /// Loads a scenario (preset or file) and resets.
+    pub fn load_scenario(&mut self, scenario: Scenario) {
+        if let Err(e) = Simulation::new(&scenario) {
+            self.set_error(format!("{}: {e}", scenario.name));
+            return;
+        }
+        self.scenario = scenario.clone();
+        self.draft = scenario;
+        self.field_errors.clear();
+        self.reset();
+        self.fit_pending = true;
+    }
+
+    /// Loads the built-in scenario `name` (a preset) and resets.
+    pub fn load_preset(&mut self, name: &str) {
+        match Scenario::builtin(name) {
+            Ok(s) => {
+                self.load_scenario(s);
+                self.set_info(format!("preset {name} loaded"));
+            }
+            Err(e) => self.set_error(e.to_string()),
+        }
+    }
+
+    /// Switches the comparison run on (of `kind`) or off.
+    pub fn set_ghost(&mut self, kind: Option<GhostKind>) {
+        if let Some(k) = kind {
+            self.ui_state.ghost_kind = k;
+        }
+        self.ui_state.ghost_on = kind.is_some();
+        self.ghost = match kind {
+            None => None,
+            Some(kind) => match GhostRun::new(kind, &self.scenario) {
+                Ok(g) => Some(g),
+                Err(e) => {
+                    self.set_error(format!("comparison run: {e}"));
+                    None
+                }
+            },
+        };
+    }
+
+    pub(crate) fn set_error(&mut self, text: impl Into<String>) {
+        self.notice = Some(Notice {
+            text: text.into(),
+            error: true,
+        });
+    }
+
+    pub(crate) fn set_info(&mut self, text: impl Into<String>) {
+        self.notice = Some(Notice {
+            text: text.into(),
+            error: false,
+        });
+    }
+
+    /// Validates the draft and, when valid and changed, applies it to the running simulations.
+    /// Invalid drafts are refused: the simulation keeps its last good scenario.
+    pub fn apply_draft(&mut self) {
+        self.field_errors = self
+            .draft
+            .validation_errors()
+            .into_iter()
+            .map(|e| match e {
+                ScenarioError::Invalid {
+                    field,
+                    value,
+                    reason,
+                } => (field, format!("{value} refused: {reason}")),
+                other => ("scenario".to_string(), other.to_string()),
+            })
+            .collect();
+        if !self.field_errors.is_empty() || self.draft == self.scenario {
+            return;
+        }
+        let draft = self.draft.clone();
+        match self.sim.apply_live(&draft) {
+            Ok(pending) => {
+                for p in pending {
+                    if !self.pending_reset.contains(&p) {
+                        self.pending_reset.push(p);
+                    }
+                }
+                let reference_changed = draft.reference != self.scenario.reference
+                    || draft.run.duration != self.scenario.run.duration;
+                self.scenario = draft;
+                if reference_changed {
+                    self.refresh_reference_path();
+                }
+                if let Some(g) = &mut self.ghost {
+                    g.apply_live(&self.scenario);
+                }
+            }
+            Err(e) => {
+                self.field_errors
+                    .insert("scenario".into(), format!("not applied: {e}"));
+            }
+        }
+    }
+
+    /// The learning phase, in words.
+    pub fn learning_phase(&self) -> &'static str {
+        let c = &self.scenario.controller;
+        let any_learns = c.learning && (c.position_critic.learn || c.attitude_critic.learn);
+        if !any_learns {
+            "tracking (weights frozen)"
+        } else if self.sim.latest().probing {
+            "learning, probing on"
+        } else {
+            "learning, probing off"
+        }
+    }
+
+    /// The state the web demo publishes on `window.__quadsim` (rectangles in points).
+    pub fn state_json(&self) -> String {
+        let rect = |r: Option<egui::Rect>| {
+            r.map(|r| {
+                serde_json::json!({ "x": r.min.x, "y": r.min.y, "w": r.width(), "h": r.height() })
+            })
+        };
+        let metrics = self.sim.metrics();
+        let mut m = serde_json::to_value(&metrics).unwrap_or_else(|_| serde_json::json!({}));
+        if let Some(obj) = m.as_object_mut() {
+            obj.insert(
+                "position_err_norm".into(),
+                serde_json::json!(self.sim.latest().position_error_norm()),
+            );
+        }
+        let error = self.sim.failure().map(|e| e.to_string()).or_else(|| {
+            self.notice
+                .as_ref()
+                .filter(|n| n.error)
+                .map(|n| n.text.clone())
+        });
+        let ghost = self.ghost.as_ref().map(|g| {
+            serde_json::json!({
+                "kind": g.kind.label(),
+                "t": g.sim.time(),
+                "position_err_norm": g.sim.latest().position_error_norm(),
+                "error": g.sim.failure().map(|e| e.to_string()),
+            })
+        });
+        serde_json::json!({
+            "t": self.sim.time(),
+            "running": self.controls.playing,
+            "scenario": self.scenario.name,
+            "observers_enabled": self.scenario.controller.observers.enabled,
+            "ghost": self.ghost.is_some(),
+            "ghost_run": ghost,
+            "learning_phase": self.learning_phase(),
+            "metrics": m,
+            "error": error,
+            "invalid_fields": self.field_errors,
+            "pending_reset": self.pending_reset,
+            "controls": {
+                "play_pause": rect(self.rects.play_pause),
+                "observers_toggle": rect(self.rects.observers_toggle),
+                "reset": rect(self.rects.reset),
+                "copy_link": rect(self.rects.copy_link),
+            },
+        })
+        .to_string()
+    }
+
+    /// A link that reopens this configuration (scenario name and the observer switch).
+    pub fn share_link(&self) -> String {
+        format!(
+            "{}?scenario={}&observers={}&t={:.1}",
+            self.link_base,
+            self.scenario.name,
+            if self.scenario.controller.observers.enabled {
+                "on"
+            } else {
+                "off"
+            },
+            self.sim.time()
+        )
+    }
+
+    /// Runs one frame of simulation (within the wall-time budget) and draws the whole app.
+    pub fn frame_ui(&mut self, ui: &mut egui::Ui) {
+        self.keyboard(ui.ctx());
+        self.advance(ui.ctx());
+        self.apply_draft();
+        self.layout_ui(ui);
+        if self.controls.playing || self.controls.run_target.is_some() {
+            ui.ctx().request_repaint();
+        }
+    }
+
+    /// Failure of the main run, if any.
+    pub fn failure(&self) -> Option<&SimError> {
+        self.sim.failure()
+    }
+}
+
+/// The default scenario (the paper's tracking run).
+pub fn default_scenario() -> Scenario {
+    Scenario::builtin(DEFAULT_SCENARIO).unwrap_or_else(|_| Scenario {
+        name: "default".into(),
+        description: String::new(),
+        seed: 0,
+        vehicle: Default::default(),
+        initial: Default::default(),
+        reference: Default::default(),
+        disturbance: Default::default(),
+        controller: Default::default(),
+        integrator: Default::default(),
+        run: Default::default(),
+        limits: Default::default(),
+        output: Default::default(),
+        base_dir: None,
+    })
+}
+
+impl eframe::App for QuadsimApp {
+    fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
+        #[cfg(not(target_arch = "wasm32"))]
+        let started = web_time::Instant::now();
+        self.frame_ui(ui);
+        #[cfg(not(target_arch = "wasm32"))]
+        self.auto_exit_tick(ui.ctx(), started.elapsed().as_secs_f64());
+    }
+
+    fn save(&mut self, storage: &mut dyn eframe::Storage) {
+        self.ui_state.scenario_toml = self.scenario.to_toml_string().ok();
+        self.ui_state.speed = self.controls.speed;
+        self.ui_state.max_speed = self.controls.max_speed;
+        self.ui_state.window = self.controls.window;
+        eframe::set_value(storage, eframe::APP_KEY, &self.ui_state);
+    }
+}

@@ -1,0 +1,381 @@
+//! Native entry points: `quadsim gui` (the eframe window on winit + wgpu) and `quadsim screenshot`
+//! (the same layout rendered offscreen to a PNG, no window, no display).
+
+use std::path::PathBuf;
+use std::sync::{Arc, Mutex};
+
+use clap::{Args, ValueEnum};
+use eframe::egui;
+
+use super::files::{ScreenshotResult, request_screenshot};
+use super::layout::View;
+use super::{GhostKind, QuadsimApp, UiState};
+use crate::render::{EXIT_NO_ADAPTER, EguiOffscreen, GpuContext, RenderError, write_png};
+use crate::scenario::{DEFAULT_SCENARIO, Scenario};
+
+/// Exit code for invalid input (as the rest of the CLI).
+const EXIT_INPUT: u8 = 1;
+/// Exit code for "no graphics adapter" as a `u8`.
+const EXIT_GPU: u8 = EXIT_NO_ADAPTER as u8;
+
+/// A failure of a GUI command: exit code and one line.
+#[derive(Debug)]
+pub struct GuiError {
+    /// Exit code (1 input, 3 no graphics adapter / window).
+    pub code: u8,
+    /// One-line reason.
+    pub message: String,
+}
+
+impl GuiError {
+    fn input(message: impl Into<String>) -> Self {
+        Self {
+            code: EXIT_INPUT,
+            message: message.into(),
+        }
+    }
+}
+
+fn no_adapter_message(e: &RenderError) -> GuiError {
+    GuiError {
+        code: EXIT_GPU,
+        message: match e {
+            RenderError::NoAdapter { .. } => e.to_string(),
+            other => format!(
+                "{other} (for software rendering install mesa-vulkan-drivers: `apt-get install mesa-vulkan-drivers libvulkan1`)"
+            ),
+        },
+    }
+}
+
+/// `quadsim gui`.
+#[derive(Args, Debug, Clone)]
+pub struct GuiArgs {
+    /// Scenario file (TOML) or built-in scenario name (default: the remembered one, else
+    /// paper-tracking).
+    pub scenario: Option<String>,
+    /// Exit after this many frames (for smoke tests and frame-time measurements).
+    #[arg(long)]
+    pub frames: Option<u32>,
+    /// With --frames: save a screenshot of the last frame here (PNG) before exiting.
+    #[arg(long, requires = "frames")]
+    pub screenshot: Option<PathBuf>,
+    /// Start playing at once.
+    #[arg(long)]
+    pub play: bool,
+    /// Start with the comparison run (observers toggled) on.
+    #[arg(long)]
+    pub ghost: bool,
+    /// Window size in points, WxH.
+    #[arg(long, default_value = "1280x720", value_parser = parse_size)]
+    pub size: Size,
+}
+
+/// Which part of the layout `quadsim screenshot` renders.
+#[derive(ValueEnum, Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub enum ViewArg {
+    /// The whole app layout.
+    #[default]
+    All,
+    /// The 3D view.
+    #[value(name = "3d")]
+    Scene,
+    /// Critic weights.
+    Weights,
+    /// Disturbances and their estimates.
+    Disturbances,
+    /// Tracking errors.
+    Errors,
+    /// PWM and HJB residual.
+    Pwm,
+}
+
+impl From<ViewArg> for View {
+    fn from(v: ViewArg) -> Self {
+        match v {
+            ViewArg::All => View::All,
+            ViewArg::Scene => View::Scene,
+            ViewArg::Weights => View::Weights,
+            ViewArg::Disturbances => View::Disturbances,
+            ViewArg::Errors => View::Errors,
+            ViewArg::Pwm => View::Pwm,
+        }
+    }
+}
+
+/// `quadsim screenshot`.
+#[derive(Args, Debug, Clone)]
+pub struct ScreenshotArgs {
+    /// Scenario file (TOML) or built-in scenario name (default: paper-tracking).
+    pub scenario: Option<String>,
+    /// Simulated time to run to before rendering, s (default: the horizon run.duration).
+    #[arg(long)]
+    pub at: Option<f64>,
+    /// Image size in pixels, WxH.
+    #[arg(long, default_value = "1280x720", value_parser = parse_size)]
+    pub size: Size,
+    /// Output PNG.
+    #[arg(long, default_value = "app.png")]
+    pub out: PathBuf,
+    /// Render one panel only.
+    #[arg(long, value_enum, default_value_t = ViewArg::All)]
+    pub view: ViewArg,
+    /// Include the comparison run (observers toggled).
+    #[arg(long)]
+    pub ghost: bool,
+    /// Plot window in seconds (default: the whole run).
+    #[arg(long)]
+    pub window: Option<f64>,
+}
+
+/// A size WxH (points for the window, pixels for the screenshot).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Size(pub [f32; 2]);
+
+impl Default for GuiArgs {
+    fn default() -> Self {
+        Self {
+            scenario: None,
+            frames: None,
+            screenshot: None,
+            play: false,
+            ghost: false,
+            size: Size([1280.0, 720.0]),
+        }
+    }
+}
+
+fn parse_size(s: &str) -> Result<Size, String> {
+    let (w, h) = s
+        .split_once(['x', 'X'])
+        .ok_or_else(|| format!("{s:?}: expected WxH, for example 1280x720"))?;
+    let parse = |v: &str| -> Result<f32, String> {
+        let n: u32 = v
+            .trim()
+            .parse()
+            .map_err(|_| format!("{s:?}: {v:?} is not a whole number of pixels"))?;
+        if !(16..=8192).contains(&n) {
+            return Err(format!("{s:?}: each side must be 16 to 8192 pixels"));
+        }
+        Ok(n as f32)
+    };
+    Ok(Size([parse(w)?, parse(h)?]))
+}
+
+fn load(name: Option<&str>) -> Result<Scenario, GuiError> {
+    Scenario::load(name.unwrap_or(DEFAULT_SCENARIO)).map_err(|e| GuiError::input(e.to_string()))
+}
+
+/// Exit after a number of frames, optionally saving a screenshot first.
+pub struct AutoExit {
+    frames: u32,
+    seen: u32,
+    screenshot: Option<PathBuf>,
+    pending: Option<ScreenshotResult>,
+    wait_frames: u32,
+    ui_seconds: f64,
+    first_frame: Option<web_time::Instant>,
+    outcome: Arc<Mutex<Option<Result<String, String>>>>,
+}
+
+impl QuadsimApp {
+    /// Counts frames in `--frames` mode; requests the screenshot and closes the window at the end.
+    pub(crate) fn auto_exit_tick(&mut self, ctx: &egui::Context, ui_seconds: f64) {
+        if self.pending_screenshot.is_some() && self.auto_exit.is_none() {
+            self.poll_screenshot();
+            return;
+        }
+        let Some(auto) = &mut self.auto_exit else {
+            return;
+        };
+        ctx.request_repaint();
+        auto.seen += 1;
+        if auto.seen == 1 {
+            auto.first_frame = Some(web_time::Instant::now());
+        } else if auto.seen <= auto.frames {
+            auto.ui_seconds += ui_seconds;
+        }
+        if auto.seen < auto.frames {
+            return;
+        }
+        let summary = |auto: &AutoExit, t: f64| {
+            let n = auto.frames.saturating_sub(1).max(1) as f64;
+            let wall = auto
+                .first_frame
+                .map(|f| f.elapsed().as_secs_f64())
+                .unwrap_or(0.0);
+            format!(
+                "{} frames: {:.1} ms per frame (wall, after the first), {:.1} ms in ui(); sim t = {t:.2} s",
+                auto.frames,
+                1e3 * wall / n,
+                1e3 * auto.ui_seconds / n
+            )
+        };
+        if auto.seen == auto.frames {
+            let line = summary(auto, self.sim.time());
+            match auto.screenshot.clone() {
+                Some(path) => {
+                    auto.pending = Some(request_screenshot(ctx, path));
+                    if let Ok(mut o) = auto.outcome.lock() {
+                        *o = Some(Ok(line));
+                    }
+                }
+                None => {
+                    if let Ok(mut o) = auto.outcome.lock() {
+                        *o = Some(Ok(line));
+                    }
+                    ctx.send_viewport_cmd(egui::ViewportCommand::Close);
+                }
+            }
+            return;
+        }
+        auto.wait_frames += 1;
+        let done = auto
+            .pending
+            .as_ref()
+            .and_then(|slot| slot.lock().ok().and_then(|mut s| s.take()));
+        let outcome = match done {
+            Some(Ok(path)) => Some(Ok(format!("screenshot written to {}", path.display()))),
+            Some(Err(e)) => Some(Err(format!("screenshot failed: {e}"))),
+            None if auto.wait_frames > 300 => {
+                Some(Err("no screenshot arrived within 300 frames".into()))
+            }
+            None => None,
+        };
+        if let Some(result) = outcome {
+            if let Ok(mut o) = auto.outcome.lock() {
+                *o = Some(match (o.take(), result) {
+                    (Some(Ok(line)), Ok(shot)) => Ok(format!("{line}\n{shot}")),
+                    (_, r) => r,
+                });
+            }
+            ctx.send_viewport_cmd(egui::ViewportCommand::Close);
+        }
+    }
+
+    /// Runs both simulations to time `t` now (blocking; for the command line).
+    pub fn run_to(&mut self, t: f64) {
+        let t = t.clamp(0.0, self.scenario.run.duration);
+        if let Err(e) = self.sim.run_until(t) {
+            self.set_error(e.to_string());
+        }
+        if let Some(g) = &mut self.ghost {
+            g.catch_up(self.sim.time());
+        }
+    }
+}
+
+/// `quadsim gui [SCENARIO]`: opens the window.
+pub fn run_gui(args: &GuiArgs) -> Result<(), GuiError> {
+    let scenario = match &args.scenario {
+        Some(s) => Some(load(Some(s))?),
+        None => None,
+    };
+    let outcome: Arc<Mutex<Option<Result<String, String>>>> = Arc::new(Mutex::new(None));
+    let options = eframe::NativeOptions {
+        viewport: egui::ViewportBuilder::default()
+            .with_title("quadsim: robust ADP quadrotor control")
+            .with_inner_size(args.size.0)
+            .with_min_inner_size([640.0, 400.0]),
+        renderer: eframe::Renderer::Wgpu,
+        // The smoke test sizes the window itself.
+        persist_window: args.frames.is_none(),
+        ..Default::default()
+    };
+    let a = args.clone();
+    let out = outcome.clone();
+    let result = eframe::run_native(
+        "quadsim",
+        options,
+        Box::new(move |cc| {
+            cc.egui_ctx.set_theme(egui::Theme::Dark);
+            let mut app = QuadsimApp::from_creation_context(cc, scenario);
+            if a.ghost {
+                app.set_ghost(Some(GhostKind::ObserversToggled));
+            }
+            if a.play {
+                app.controls.playing = true;
+            }
+            if let Some(frames) = a.frames {
+                app.auto_exit = Some(AutoExit {
+                    frames: frames.max(1),
+                    seen: 0,
+                    screenshot: a.screenshot.clone(),
+                    pending: None,
+                    wait_frames: 0,
+                    ui_seconds: 0.0,
+                    first_frame: None,
+                    outcome: out,
+                });
+            }
+            Ok(Box::new(app))
+        }),
+    );
+    if let Err(e) = result {
+        let code = match e {
+            eframe::Error::Wgpu(_) => EXIT_GPU,
+            _ => EXIT_INPUT,
+        };
+        return Err(GuiError {
+            code,
+            message: format!(
+                "could not open the window: {e} (the GUI needs a display and a graphics driver; \
+                 without a GPU install mesa-vulkan-drivers; without a display use `quadsim screenshot`)"
+            ),
+        });
+    }
+    let outcome = outcome.lock().ok().and_then(|mut o| o.take());
+    match (args.frames, outcome) {
+        (None, _) => Ok(()),
+        (Some(_), Some(Ok(line))) => {
+            println!("{line}");
+            Ok(())
+        }
+        (Some(_), Some(Err(e))) => Err(GuiError::input(e)),
+        (Some(_), None) => Err(GuiError::input("the window closed before the last frame")),
+    }
+}
+
+/// `quadsim screenshot`: runs the scenario to `--at` and renders the layout offscreen to a PNG.
+pub fn screenshot(args: &ScreenshotArgs) -> Result<(), GuiError> {
+    let scenario = load(args.scenario.as_deref())?;
+    let at = args.at.unwrap_or(scenario.run.duration);
+    if !at.is_finite() || at < 0.0 {
+        return Err(GuiError::input(format!("--at {at}: need a time >= 0 s")));
+    }
+    if let Some(w) = args.window
+        && !(w.is_finite() && w > 0.0)
+    {
+        return Err(GuiError::input(format!(
+            "--window {w}: need a positive number of seconds"
+        )));
+    }
+    let gpu = GpuContext::new().map_err(|e| no_adapter_message(&e))?;
+    let mut state = UiState::default();
+    state.window = match args.window {
+        Some(w) => super::TimeWindow::Sliding(w),
+        None => super::TimeWindow::Full,
+    };
+    let mut app = QuadsimApp::new(scenario, state);
+    app.has_renderer = true;
+    if args.ghost {
+        app.set_ghost(Some(GhostKind::ObserversToggled));
+    }
+    app.run_to(at);
+    let mut offscreen = EguiOffscreen::new(&gpu);
+    let view = View::from(args.view);
+    let image = offscreen
+        .render(&gpu, args.size.0, 1.0, |ui| app.view_ui(ui, view))
+        .map_err(|e| no_adapter_message(&e))?;
+    write_png(&args.out, &image).map_err(|e| GuiError::input(e.to_string()))?;
+    println!(
+        "{} written ({}x{}, {} at t = {:.2} s, {})",
+        args.out.display(),
+        image.width,
+        image.height,
+        app.scenario.name,
+        app.sim.time(),
+        gpu.adapter_summary()
+    );
+    Ok(())
+}

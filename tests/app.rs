@@ -1,0 +1,342 @@
+//! The interactive app driven headless through egui_kittest: buttons are clicked and fields set
+//! by their accessible labels, exactly as a user (or a screen reader) reaches them.
+//!
+//! The snapshot tests render through wgpu and need a graphics adapter (software Vulkan:
+//! `apt-get install mesa-vulkan-drivers libvulkan1`); without one they FAIL, never skip.
+//! `UPDATE_SNAPSHOTS=1 cargo test --test app` rewrites `tests/snapshots/*.png`.
+#![cfg(feature = "gui")]
+
+use eframe::egui;
+use egui_kittest::Harness;
+use egui_kittest::kittest::Queryable;
+use quadsim::app::QuadsimApp;
+use quadsim::scenario::Scenario;
+
+const SIZE: [f32; 2] = [1280.0, 720.0];
+
+fn scenario(name: &str) -> Scenario {
+    Scenario::builtin(name).expect("built-in scenario")
+}
+
+/// The real app (as eframe creates it) on `name`, 60 frames per simulated wall second.
+fn app(name: &str) -> Harness<'static, QuadsimApp> {
+    let s = scenario(name);
+    Harness::builder()
+        .with_size(SIZE)
+        .with_step_dt(1.0 / 60.0)
+        .build_eframe(move |cc| QuadsimApp::from_creation_context(cc, Some(s)))
+}
+
+fn click(h: &mut Harness<'static, QuadsimApp>, label: &str) {
+    h.get_by_label(label).click();
+    h.run_steps(2);
+}
+
+#[test]
+fn play_advances_time_and_pause_holds_it() {
+    let mut h = app("paper-tracking");
+    h.run_steps(3);
+    assert_eq!(h.state().time(), 0.0, "the app starts paused");
+    click(&mut h, "Play");
+    assert!(h.state().running());
+    h.run_steps(30);
+    let t = h.state().time();
+    assert!(
+        t > 0.2,
+        "30 frames of 1/60 s at 1× should simulate about 0.5 s, got {t}"
+    );
+    click(&mut h, "Pause");
+    let held = h.state().time();
+    h.run_steps(30);
+    assert_eq!(h.state().time(), held, "pause holds the time");
+    assert!(!h.state().running());
+}
+
+#[test]
+fn keyboard_space_plays_r_resets_and_h_shows_help() {
+    let mut h = app("paper-tracking");
+    h.key_press(egui::Key::Space);
+    h.run_steps(20);
+    assert!(h.state().running());
+    let t = h.state().time();
+    assert!(t > 0.1, "{t}");
+    h.key_press(egui::Key::R);
+    h.run_steps(1);
+    // Reset keeps playing: only the frames of the key press (1/60 s each) have passed since.
+    assert!(h.state().time() < 0.05, "{}", h.state().time());
+    h.key_press(egui::Key::Space);
+    h.run_steps(1);
+    assert!(!h.state().running());
+    h.key_press(egui::Key::H);
+    h.run_steps(2);
+    h.get_by_label("Keyboard shortcuts");
+    h.get_by_label("play / pause");
+}
+
+#[test]
+fn reset_returns_to_zero() {
+    let mut h = app("paper-tracking");
+    click(&mut h, "Play");
+    h.run_steps(20);
+    click(&mut h, "Pause");
+    assert!(h.state().time() > 0.0);
+    click(&mut h, "Reset");
+    assert_eq!(h.state().time(), 0.0);
+    assert_eq!(h.state().sim.recording().len(), 0);
+}
+
+#[test]
+fn single_step_advances_one_sample() {
+    let mut h = app("paper-tracking");
+    click(&mut h, "Step");
+    let t = h.state().time();
+    assert!(
+        (t - 0.01).abs() < 1e-9,
+        "one recorded sample at 100 Hz, got {t}"
+    );
+}
+
+#[test]
+fn changing_a_gain_changes_the_scenario_the_sim_uses() {
+    let mut h = app("paper-tracking");
+    assert_eq!(
+        h.state().sim.scenario().controller.observers.position_gain,
+        60.0
+    );
+    h.get_by_label("position gain l₁").set_value_accesskit(30.0);
+    h.run_steps(3);
+    assert_eq!(
+        h.state().sim.scenario().controller.observers.position_gain,
+        30.0
+    );
+    assert!(h.state().field_errors.is_empty());
+    assert!(h.state().pending_reset.is_empty(), "a gain applies live");
+}
+
+#[test]
+fn out_of_range_entry_is_refused_with_its_message_and_the_sim_keeps_running() {
+    let mut h = app("paper-tracking");
+    click(&mut h, "Play");
+    h.get_by_label("position gain l₁").set_value_accesskit(-5.0);
+    h.run_steps(3);
+    let field = "controller.observers.position_gain";
+    let msg = h
+        .state()
+        .field_errors
+        .get(field)
+        .cloned()
+        .expect("the field has an error");
+    assert!(msg.contains("allowed range is (0, 10000]"), "{msg}");
+    // The reason is shown beside the field.
+    h.get_by_label(&msg);
+    assert_eq!(
+        h.state().sim.scenario().controller.observers.position_gain,
+        60.0
+    );
+    let t = h.state().time();
+    h.run_steps(10);
+    assert!(h.state().time() > t, "the simulation keeps running");
+    assert!(h.state().sim.failure().is_none());
+    // A valid value clears the message and applies.
+    h.get_by_label("position gain l₁").set_value_accesskit(50.0);
+    h.run_steps(3);
+    assert!(h.state().field_errors.is_empty());
+    assert_eq!(
+        h.state().sim.scenario().controller.observers.position_gain,
+        50.0
+    );
+}
+
+#[test]
+fn initial_state_change_asks_for_a_reset() {
+    let mut h = app("paper-tracking");
+    h.state_mut().draft.initial.position[0] = 0.2;
+    h.run_steps(2);
+    assert_eq!(h.state().pending_reset, vec!["initial"]);
+    h.get_by_label_contains("Takes effect after a reset: initial");
+    click(&mut h, "Reset now");
+    assert!(h.state().pending_reset.is_empty());
+    assert_eq!(h.state().sim.plant().body.position[0], 0.2);
+}
+
+#[test]
+fn ghost_run_without_observers_drifts_away() {
+    let mut h = app("paper-tracking");
+    click(&mut h, "Compare");
+    let ghost = h.state().ghost.as_ref().expect("comparison run on");
+    assert!(
+        !ghost.scenario.controller.observers.enabled,
+        "the comparison has the observers off"
+    );
+    assert!(h.state().scenario.controller.observers.enabled);
+    click(&mut h, "max");
+    click(&mut h, "Play");
+    let mut frames = 0;
+    while h.state().time() < 10.0 && frames < 5000 {
+        h.run_steps(10);
+        frames += 10;
+    }
+    let app = h.state();
+    assert!(
+        app.time() >= 10.0,
+        "max speed reached t = {} in {frames} frames",
+        app.time()
+    );
+    let g = app.ghost.as_ref().expect("comparison run on");
+    assert!(
+        (g.sim.time() - app.time()).abs() < 0.01,
+        "lockstep: {} vs {}",
+        g.sim.time(),
+        app.time()
+    );
+    // RMS of |e_1| over a window of the recording.
+    let rms = |rec: &quadsim::telemetry::Recording, a: f64, b: f64| {
+        let s: Vec<f64> = rec
+            .samples
+            .iter()
+            .filter(|s| s.t >= a && s.t <= b)
+            .map(|s| s.position_error_norm().powi(2))
+            .collect();
+        (s.iter().sum::<f64>() / s.len().max(1) as f64).sqrt()
+    };
+    let with = rms(app.sim.recording(), 7.0, 10.0);
+    let without = rms(g.sim.recording(), 7.0, 10.0);
+    assert!(
+        without > 5.0 * with,
+        "|e1| RMS over 7-10 s: with observers {with}, without {without}"
+    );
+    // The comparison's error grows from the initial offset, where the observed run's shrinks.
+    let start = rms(g.sim.recording(), 0.0, 0.5);
+    assert!(
+        without > 2.0 * start,
+        "error without observers: {start} over 0-0.5 s, {without} over 7-10 s"
+    );
+    assert!(with < 0.5 * rms(app.sim.recording(), 0.0, 0.5));
+    // Both runs' metrics are on screen.
+    h.get_by_label("comparison: observers toggled");
+}
+
+#[test]
+fn saving_and_reopening_a_scenario_round_trips() {
+    let dir = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("app-tests");
+    std::fs::create_dir_all(&dir).expect("tmp dir");
+    let path = dir.join("roundtrip.toml");
+    let _ = std::fs::remove_file(&path);
+    let mut h = app("paper-learning");
+    h.get_by_label("attitude gain l₂").set_value_accesskit(7.5);
+    h.run_steps(2);
+    click(&mut h, "Files");
+    h.get_by_label("scenario TOML")
+        .set_text_value_accesskit(&path.display().to_string());
+    h.run_steps(2);
+    let saved = h.state().scenario.clone();
+    h.get_all_by_label("Save")
+        .next()
+        .expect("Save button")
+        .click();
+    h.run_steps(2);
+    assert!(path.exists(), "saved to {}", path.display());
+    // Change something, then reopen the file.
+    h.get_by_label("attitude gain l₂").set_value_accesskit(2.0);
+    h.run_steps(2);
+    assert_eq!(h.state().scenario.controller.observers.attitude_gain, 2.0);
+    if h.query_by_label("Open").is_none() {
+        click(&mut h, "Files");
+    }
+    h.get_by_label("Open").click();
+    h.run_steps(2);
+    let mut reopened = h.state().scenario.clone();
+    assert_eq!(reopened.controller.observers.attitude_gain, 7.5);
+    reopened.base_dir = saved.base_dir.clone();
+    assert_eq!(reopened, saved);
+    assert_eq!(h.state().time(), 0.0, "opening a scenario resets");
+
+    // A built-in with an embedded weights file saves the weights beside it, and reopens.
+    let path = dir.join("tracking.toml");
+    h.state_mut().load_preset("paper-tracking");
+    h.state_mut().ui_state.paths.scenario = path.display().to_string();
+    h.state_mut().save_scenario_file();
+    assert!(dir.join("paper-learned.json").exists());
+    h.state_mut().open_scenario_file();
+    assert!(
+        h.state().notice.as_ref().is_some_and(|n| !n.error),
+        "{:?}",
+        h.state().notice
+    );
+    assert_eq!(h.state().scenario.name, "paper-tracking");
+}
+
+#[test]
+fn presets_load_with_one_click() {
+    let mut h = app("paper-tracking");
+    click(&mut h, "Strong disturbance");
+    assert_eq!(h.state().scenario.name, "strong-disturbance");
+    click(&mut h, "No observers");
+    assert_eq!(h.state().scenario.name, "paper-no-observers");
+    assert!(!h.state().scenario.controller.observers.enabled);
+}
+
+#[test]
+fn state_json_reports_time_and_control_rects() {
+    let mut h = app("paper-tracking");
+    click(&mut h, "Observers on");
+    h.run_steps(2);
+    let v: serde_json::Value = serde_json::from_str(&h.state().state_json()).expect("valid JSON");
+    assert_eq!(v["t"], 0.0);
+    assert_eq!(v["running"], false);
+    assert_eq!(v["observers_enabled"], false);
+    assert!(v["error"].is_null());
+    assert!(v["metrics"]["position_rms_steady"].is_array());
+    for c in ["play_pause", "observers_toggle", "reset", "copy_link"] {
+        let w = v["controls"][c]["w"].as_f64().unwrap_or(0.0);
+        assert!(w > 0.0, "{c}: {}", v["controls"][c]);
+    }
+}
+
+fn gpu_or_fail() {
+    if let Err(e) = quadsim::render::GpuContext::new() {
+        panic!("the snapshot tests need a graphics adapter and found none: {e}");
+    }
+}
+
+fn gpu_app(name: &str, t: f64, ghost: bool) -> Harness<'static, QuadsimApp> {
+    gpu_or_fail();
+    let s = scenario(name);
+    let mut h = Harness::builder()
+        .with_size(SIZE)
+        .wgpu()
+        .build_eframe(move |cc| QuadsimApp::from_creation_context(cc, Some(s)));
+    if ghost {
+        h.state_mut()
+            .set_ghost(Some(quadsim::app::GhostKind::ObserversToggled));
+    }
+    h.state_mut().run_to(t);
+    h.run_steps(3);
+    h
+}
+
+fn snapshot_options() -> egui_kittest::SnapshotOptions {
+    egui_kittest::SnapshotOptions::new()
+        .threshold(2.0)
+        .failed_pixel_count_threshold(2000)
+}
+
+#[test]
+fn snapshot_main_layout() {
+    let mut h = gpu_app("paper-tracking", 20.0, false);
+    h.snapshot_options("app_main_layout", &snapshot_options());
+}
+
+#[test]
+fn snapshot_ghost_comparison() {
+    let mut h = gpu_app("paper-tracking", 12.0, true);
+    h.snapshot_options("app_ghost_comparison", &snapshot_options());
+}
+
+#[test]
+fn snapshot_help_overlay() {
+    let mut h = gpu_app("paper-learning", 5.0, false);
+    h.key_press(egui::Key::H);
+    h.run_steps(3);
+    h.snapshot_options("app_help_overlay", &snapshot_options());
+}

@@ -31,6 +31,8 @@ pub struct PlotOptions<'a> {
     pub height: f32,
     /// Link the time axes of all plots with this group id.
     pub link_group: Option<egui::Id>,
+    /// Draw the legend (small plots in the app leave it out; hover shows the values).
+    pub show_legend: bool,
 }
 
 impl Default for PlotOptions<'_> {
@@ -44,6 +46,7 @@ impl Default for PlotOptions<'_> {
             max_points: 2000,
             height: 200.0,
             link_group: None,
+            show_legend: true,
         }
     }
 }
@@ -183,11 +186,11 @@ fn plot_signals(
 ) {
     ui.label(RichText::new(title).strong());
     let window = time_window(rec, opts);
-    let mut plot = Plot::new(id)
-        .height(opts.height)
-        .legend(Legend::default())
-        .x_axis_label("t [s]")
-        .y_axis_label(y_label);
+    let mut plot = Plot::new(id).height(opts.height);
+    if opts.show_legend {
+        plot = plot.legend(Legend::default());
+    }
+    let mut plot = plot.x_axis_label("t [s]").y_axis_label(y_label);
     if let Some(group) = opts.link_group {
         plot = plot
             .link_axis(group, [true, false])

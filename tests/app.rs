@@ -213,7 +213,7 @@ fn ghost_run_without_observers_drifts_away() {
     );
     assert!(with < 0.5 * rms(app.sim.recording(), 0.0, 0.5));
     // Both runs' metrics are on screen.
-    h.get_by_label("comparison: observers toggled");
+    h.get_by_label("· comparison: observers toggled");
 }
 
 #[test]
@@ -318,7 +318,7 @@ fn gpu_app(name: &str, t: f64, ghost: bool) -> Harness<'static, QuadsimApp> {
 fn snapshot_options() -> egui_kittest::SnapshotOptions {
     egui_kittest::SnapshotOptions::new()
         .threshold(2.0)
-        .failed_pixel_count_threshold(2000)
+        .max_failed_pixels(2000)
 }
 
 #[test]

@@ -124,7 +124,7 @@ impl QuadsimApp {
         if self.ui_state.tuning_open {
             egui::Panel::left("tuning")
                 .resizable(true)
-                .default_size(330.0)
+                .default_size(300.0)
                 .size_range(220.0..=600.0)
                 .show(ui, |ui| self.tuning_ui(ui));
         }
@@ -136,11 +136,14 @@ impl QuadsimApp {
                     egui::vec2(left_w, avail.y),
                     egui::Layout::top_down(egui::Align::Min),
                     |ui| {
-                        let metrics_h = if self.ghost.is_some() { 190.0 } else { 170.0 };
+                        ui.set_max_width(left_w);
+                        let metrics_h = 205.0;
                         let scene_h = (avail.y - metrics_h).max(120.0);
                         self.scene_panel_ui(ui, egui::vec2(left_w, scene_h));
                         ui.separator();
-                        self.metrics_ui(ui);
+                        egui::ScrollArea::both()
+                            .id_salt("metrics scroll")
+                            .show(ui, |ui| self.metrics_ui(ui));
                     },
                 );
                 ui.separator();
@@ -245,6 +248,7 @@ impl QuadsimApp {
             max_points: PLOT_MAX_POINTS,
             height,
             link_group: Some(egui::Id::unique("quadsim time axis")),
+            show_legend: height >= 200.0,
             ..Default::default()
         }
     }
@@ -296,21 +300,22 @@ impl QuadsimApp {
         ui.horizontal(|ui| {
             ui.label(RichText::new("Metrics").strong());
             ui.weak(format!("steady window t ≥ {:.0} s", m.steady_window_start));
+            if let Some((label, ..)) = &g {
+                ui.weak(format!("· comparison: {label}"));
+            }
         });
         let e_now = self.sim.latest().position_error_norm();
         type Row = (&'static str, fn(&Metrics) -> String);
         let rows: [Row; 6] = [
-            ("steady RMS e x,y,z [mm]", |m| mm3(m.position_rms_steady)),
-            ("steady max |e| x,y,z [mm]", |m| {
-                mm3(m.position_max_abs_steady)
-            }),
-            ("RMS e x,y,z (all) [mm]", |m| mm3(m.position_rms)),
+            ("steady RMS e [mm]", |m| mm3(m.position_rms_steady)),
+            ("steady max |e| [mm]", |m| mm3(m.position_max_abs_steady)),
+            ("RMS e, all t [mm]", |m| mm3(m.position_rms)),
             ("steady yaw RMS [deg]", |m| {
                 format!("{:.3}", m.yaw_rms_steady.to_degrees())
             }),
-            ("d_p estimate RMS err [N]", |m| {
+            ("d_p est. RMS err [N]", |m| {
                 let v = m.d_p_estimation_rms;
-                format!("{:.3}, {:.3}, {:.3}", v[0], v[1], v[2])
+                format!("{:.2}, {:.2}, {:.2}", v[0], v[1], v[2])
             }),
             ("PWM saturated [%]", |m| {
                 format!("{:.2}", 100.0 * m.saturated_fraction)
@@ -403,5 +408,5 @@ impl QuadsimApp {
 }
 
 fn mm3(v: [f64; 3]) -> String {
-    format!("{:.2}, {:.2}, {:.2}", 1e3 * v[0], 1e3 * v[1], 1e3 * v[2])
+    format!("{:.1}, {:.1}, {:.1}", 1e3 * v[0], 1e3 * v[1], 1e3 * v[2])
 }

@@ -351,10 +351,12 @@ pub fn screenshot(args: &ScreenshotArgs) -> Result<(), GuiError> {
         )));
     }
     let gpu = GpuContext::new().map_err(|e| no_adapter_message(&e))?;
-    let mut state = UiState::default();
-    state.window = match args.window {
-        Some(w) => super::TimeWindow::Sliding(w),
-        None => super::TimeWindow::Full,
+    let state = UiState {
+        window: match args.window {
+            Some(w) => super::TimeWindow::Sliding(w),
+            None => super::TimeWindow::Full,
+        },
+        ..Default::default()
     };
     let mut app = QuadsimApp::new(scenario, state);
     app.has_renderer = true;

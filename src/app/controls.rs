@@ -11,8 +11,11 @@ use super::{QuadsimApp, UiState};
 pub const STEP_BUDGET_S: f64 = 0.008;
 /// Slowest and fastest speed of the slider (simulated s per wall s).
 pub const SPEED_RANGE: (f64, f64) = (0.1, 100.0);
-/// Longest frame interval counted as simulated time (a stalled frame does not jump ahead).
-const MAX_FRAME_DT: f64 = 0.1;
+/// Longest frame interval counted as simulated time (a stalled frame does not jump ahead; slow
+/// software rendering at 5-10 frames per second still runs at real time).
+const MAX_FRAME_DT: f64 = 0.25;
+/// Largest step budget at "max" speed, s: half the frame interval, between [`STEP_BUDGET_S`] and this.
+const MAX_SPEED_BUDGET_S: f64 = 0.05;
 
 /// What the plots show.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -154,8 +157,12 @@ impl QuadsimApp {
         let frame_dt = ctx.input(|i| i.unstable_dt as f64).clamp(0.0, MAX_FRAME_DT);
         let clock = web_time::Instant::now();
         let t0 = self.sim.time();
-        let within_budget =
-            |clock: &web_time::Instant| clock.elapsed().as_secs_f64() < STEP_BUDGET_S;
+        let budget = if self.controls.max_speed || self.controls.run_target.is_some() {
+            (0.5 * frame_dt).clamp(STEP_BUDGET_S, MAX_SPEED_BUDGET_S)
+        } else {
+            STEP_BUDGET_S
+        };
+        let within_budget = |clock: &web_time::Instant| clock.elapsed().as_secs_f64() < budget;
         // A comparison run switched on mid-run first catches up (within the budget).
         if let Some(g) = &mut self.ghost {
             let now = self.sim.time();

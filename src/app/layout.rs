@@ -207,8 +207,6 @@ impl QuadsimApp {
             Arc::new(frame),
             self.camera,
         );
-        let response =
-            response.on_hover_text_at_pointer("drag: orbit · right-drag: pan · scroll: zoom");
         let pan = response.dragged_by(egui::PointerButton::Secondary)
             || response.dragged_by(egui::PointerButton::Middle)
             || (response.dragged_by(egui::PointerButton::Primary)

@@ -63,6 +63,9 @@ pub struct GuiArgs {
     /// Start playing at once.
     #[arg(long)]
     pub play: bool,
+    /// Run the simulation to this time (s) before the first frame.
+    #[arg(long)]
+    pub at: Option<f64>,
     /// Start with the comparison run (observers toggled) on.
     #[arg(long)]
     pub ghost: bool,
@@ -139,6 +142,7 @@ impl Default for GuiArgs {
             frames: None,
             screenshot: None,
             play: false,
+            at: None,
             ghost: false,
             size: Size([1280.0, 720.0]),
         }
@@ -292,6 +296,9 @@ pub fn run_gui(args: &GuiArgs) -> Result<(), GuiError> {
             let mut app = QuadsimApp::from_creation_context(cc, scenario);
             if a.ghost {
                 app.set_ghost(Some(GhostKind::ObserversToggled));
+            }
+            if let Some(t) = a.at.filter(|t| t.is_finite() && *t > 0.0) {
+                app.run_to(t);
             }
             if a.play {
                 app.controls.playing = true;

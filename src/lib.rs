@@ -17,6 +17,8 @@ pub mod telemetry;
 pub mod web_state;
 
 #[cfg(feature = "gui")]
+pub mod app;
+#[cfg(feature = "gui")]
 pub mod figures;
 #[cfg(feature = "gui")]
 pub mod plots;

@@ -31,6 +31,8 @@ pub struct PlotOptions<'a> {
     pub height: f32,
     /// Link the time axes of all plots with this group id.
     pub link_group: Option<egui::Id>,
+    /// Draw the legend (small plots in the app leave it out; hover shows the values).
+    pub show_legend: bool,
 }
 
 impl Default for PlotOptions<'_> {
@@ -44,6 +46,7 @@ impl Default for PlotOptions<'_> {
             max_points: 2000,
             height: 200.0,
             link_group: None,
+            show_legend: true,
         }
     }
 }
@@ -183,11 +186,11 @@ fn plot_signals(
 ) {
     ui.label(RichText::new(title).strong());
     let window = time_window(rec, opts);
-    let mut plot = Plot::new(id)
-        .height(opts.height)
-        .legend(Legend::default())
-        .x_axis_label("t [s]")
-        .y_axis_label(y_label);
+    let mut plot = Plot::new(id).height(opts.height);
+    if opts.show_legend {
+        plot = plot.legend(Legend::default());
+    }
+    let mut plot = plot.x_axis_label("t [s]").y_axis_label(y_label);
     if let Some(group) = opts.link_group {
         plot = plot
             .link_axis(group, [true, false])
@@ -295,7 +298,7 @@ pub fn disturbance_force_plot_ui(ui: &mut egui::Ui, rec: &Recording, opts: &Plot
     for (k, axis) in XYZ.iter().enumerate() {
         signals.push(solid(format!("d_p,{axis}"), k, move |s: &Sample| s.d_p[k]));
         signals.push(dotted(
-            format!("d̂_p,{axis} (estimate)"),
+            format!("d_p,{axis} estimate"),
             k,
             move |s: &Sample| s.d_p_hat[k],
         ));
@@ -318,7 +321,7 @@ pub fn disturbance_torque_plot_ui(ui: &mut egui::Ui, rec: &Recording, opts: &Plo
     for (k, axis) in XYZ.iter().enumerate() {
         signals.push(solid(format!("d_a,{axis}"), k, move |s: &Sample| s.d_a[k]));
         signals.push(dotted(
-            format!("d̂_a,{axis} (estimate)"),
+            format!("d_a,{axis} estimate"),
             k,
             move |s: &Sample| s.d_a_hat[k],
         ));

@@ -521,11 +521,13 @@ impl Controller for AdpController {
         let drag_ev = drag_acceleration(v, &ev);
         let f_e1 = [ev[0], ev[1], ev[2], drag_ev[0], drag_ev[1], drag_ev[2]];
         let force_d = steady_state_force(v, &r.velocity, &r.acceleration); // eq. 72
-        let c1 = self.position_critic.evaluate(
+        let c1 = self.position_critic.evaluate_in(
+            &POSITION_BASIS,
             &e1,
             &f_e1,
             w_c1,
             self.learn_position,
+            input.residuals,
             &mut sd[layout::W_C1..layout::W_C2],
         );
         let force_e = Vector3::from(c1.feedback); // eq. 75
@@ -576,11 +578,13 @@ impl Controller for AdpController {
             f_e2[k] = angle_rates[k] - att_d_rate[k];
             f_e2[k + 3] = gyro[k] + torque_d[k] / v.inertia[k] - rates_d_dot[k];
         }
-        let c2 = self.attitude_critic.evaluate(
+        let c2 = self.attitude_critic.evaluate_in(
+            &ATTITUDE_BASIS,
             &e2,
             &f_e2,
             w_c2,
             self.learn_attitude,
+            input.residuals,
             &mut sd[layout::W_C2..layout::END],
         );
         let torque_e = Vector3::from(c2.feedback); // eq. 89

@@ -42,9 +42,16 @@ impl<const N: usize> CriticSettings<N> {
     /// `nabla V = nabla phi_c^T W`: the gradient of the approximate value function (eq. 41).
     #[inline]
     pub fn value_gradient(&self, e: &[f64; 6], w: &[f64]) -> [f64; 6] {
+        self.value_gradient_in(&self.basis, e, w)
+    }
+
+    /// [`CriticSettings::value_gradient`] over a given basis: called with the `const` basis, the
+    /// loop unrolls with every index and power known at compile time.
+    #[inline(always)]
+    pub fn value_gradient_in(&self, basis: &[Monomial; N], e: &[f64; 6], w: &[f64]) -> [f64; 6] {
         let pw = power_table(e);
         let mut grad = [0.0; 6];
-        for (m, wk) in self.basis.iter().zip(w) {
+        for (m, wk) in basis.iter().zip(w) {
             let (gi, gj) = m.gradient_from_powers(&pw);
             grad[m.i as usize] += wk * gi;
             grad[m.j as usize] += wk * gj;
@@ -64,7 +71,13 @@ impl<const N: usize> CriticSettings<N> {
     /// Eq. 42 (75, 89): `U_E = -1/2 R^-1 g^T nabla phi_c^T W`.
     #[inline]
     pub fn feedback_input(&self, e: &[f64; 6], w: &[f64]) -> [f64; 3] {
-        let grad = self.value_gradient(e, w);
+        self.feedback_input_in(&self.basis, e, w)
+    }
+
+    /// [`CriticSettings::feedback_input`] over a given basis.
+    #[inline(always)]
+    pub fn feedback_input_in(&self, basis: &[Monomial; N], e: &[f64; 6], w: &[f64]) -> [f64; 3] {
+        let grad = self.value_gradient_in(basis, e, w);
         let mut u = [0.0; 3];
         for k in 0..3 {
             u[k] = -0.5 * self.input_gain[k] * grad[k + 3] / self.r[k];
@@ -105,10 +118,25 @@ impl<const N: usize> CriticSettings<N> {
         residual: bool,
         w_dot: &mut [f64],
     ) -> CriticEvaluation {
+        self.evaluate_in(&self.basis, e, f_e, w, learn, residual, w_dot)
+    }
+
+    /// [`CriticSettings::evaluate_with`] over a given basis (the `const` bases unroll).
+    #[inline(always)]
+    pub fn evaluate_in(
+        &self,
+        basis: &[Monomial; N],
+        e: &[f64; 6],
+        f_e: &[f64; 6],
+        w: &[f64],
+        learn: bool,
+        residual: bool,
+        w_dot: &mut [f64],
+    ) -> CriticEvaluation {
         if !learn && !residual {
             w_dot.iter_mut().for_each(|d| *d = 0.0);
             return CriticEvaluation {
-                feedback: self.feedback_input(e, w),
+                feedback: self.feedback_input_in(basis, e, w),
                 hjb_residual: 0.0,
                 pi: false,
             };
@@ -116,7 +144,7 @@ impl<const N: usize> CriticSettings<N> {
         let pw = power_table(e);
         let mut grads = [(0.0f64, 0.0f64); N];
         let mut value_grad = [0.0; 6];
-        for ((m, g), wk) in self.basis.iter().zip(grads.iter_mut()).zip(w) {
+        for ((m, g), wk) in basis.iter().zip(grads.iter_mut()).zip(w) {
             *g = m.gradient_from_powers(&pw);
             value_grad[m.i as usize] += wk * g.0;
             value_grad[m.j as usize] += wk * g.1;
@@ -155,7 +183,7 @@ impl<const N: usize> CriticSettings<N> {
         let mut sigma = [0.0; N];
         let mut w_sigma = 0.0;
         let mut sigma_sq = 0.0;
-        for (((m, g), s), wk) in self.basis.iter().zip(&grads).zip(sigma.iter_mut()).zip(w) {
+        for (((m, g), s), wk) in basis.iter().zip(&grads).zip(sigma.iter_mut()).zip(w) {
             *s = g.0 * e_dot[m.i as usize] + g.1 * e_dot[m.j as usize];
             w_sigma += wk * *s;
             sigma_sq += *s * *s;
@@ -166,8 +194,7 @@ impl<const N: usize> CriticSettings<N> {
             let norm = sigma_sq + 1.0;
             let gain = self.alpha_1 * hjb_residual / (norm * norm);
             let stab = if pi { 0.5 * self.alpha_2 } else { 0.0 };
-            for ((((m, g), s), wk), d) in self
-                .basis
+            for ((((m, g), s), wk), d) in basis
                 .iter()
                 .zip(&grads)
                 .zip(&sigma)

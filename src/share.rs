@@ -14,6 +14,9 @@ use thiserror::Error;
 
 use crate::scenario::{Scenario, ScenarioError};
 
+/// The page native "Copy link" points at: the browser demo served locally as its README says
+/// (`python3 -m http.server -d dist/web 8000`). In the browser the page's own URL is used.
+pub const LOCAL_PAGE_URL: &str = "http://localhost:8000/";
 /// Name of the URL parameter that carries the scenario.
 pub const SCENARIO_PARAM: &str = "s";
 /// Version prefix of the current encoding (raw UTF-8 TOML, base64url without padding).

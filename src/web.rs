@@ -10,23 +10,23 @@
 //! `quadsim_notice`. Query flags: `?webgl` forces WebGL2, `s=v1.…` carries a scenario
 //! ([`crate::share`]).
 
-mod placeholder_app;
-
 use std::cell::{Cell, RefCell};
 use std::rc::Rc;
 
 use wasm_bindgen::JsCast as _;
 use wasm_bindgen::prelude::*;
 
-pub use placeholder_app::PlaceholderWebApp;
+use crate::app::{QuadsimApp, default_scenario};
+use crate::scenario::Scenario;
 
 /// What the page's URL asks the app to start with.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug)]
 pub struct WebStart {
     /// The page's URL (`window.location.href`), to build share links from.
     pub page_url: String,
-    /// The shared scenario's TOML text, when the link carries a valid one.
-    pub scenario_toml: Option<String>,
+    /// The scenario to run: the link's ([`crate::share::scenario_from_url`]), else the default
+    /// (`paper-tracking`).
+    pub scenario: Scenario,
     /// Why the link's scenario was not used (shown in the page; the default scenario runs).
     pub link_error: Option<String>,
     /// Whether `?webgl` forced the WebGL2 backend.
@@ -34,21 +34,21 @@ pub struct WebStart {
 }
 
 impl WebStart {
-    /// Reads the start-up request from a page URL. Never fails: a bad scenario parameter becomes
-    /// [`Self::link_error`].
+    /// Reads the start-up request from a page URL. Never fails: a link whose scenario cannot be
+    /// read or is not valid becomes [`Self::link_error`] and the default scenario.
     pub fn from_url(page_url: &str) -> Self {
-        let (scenario_toml, link_error) = match crate::share::scenario_param_from_url(page_url) {
-            Ok(toml) => (toml, None),
+        let (scenario, link_error) = match crate::share::scenario_from_url(page_url) {
+            Ok(s) => (s.unwrap_or_else(default_scenario), None),
             Err(e) => (
-                None,
+                default_scenario(),
                 Some(format!(
-                    "This link's scenario could not be read: {e}. Running the default scenario instead."
+                    "This link's scenario could not be used: {e}. Running the default scenario instead."
                 )),
             ),
         };
         Self {
             page_url: page_url.to_owned(),
-            scenario_toml,
+            scenario,
             link_error,
             force_webgl: crate::share::url_has_flag(page_url, "webgl"),
         }
@@ -112,10 +112,6 @@ async fn start_inner(canvas_id: &str) -> Result<WebHandle, String> {
         .map_err(|e| format!("cannot read the page URL: {}", js_error_text(&e)))?;
 
     let start = WebStart::from_url(&page_url);
-    if let Some(message) = &start.link_error {
-        log::warn!("{message}");
-        show_notice(message);
-    }
 
     let mut options = eframe::WebOptions::default();
     if start.force_webgl
@@ -130,7 +126,16 @@ async fn start_inner(canvas_id: &str) -> Result<WebHandle, String> {
         .start(
             canvas,
             options,
-            Box::new(move |cc| Ok(Box::new(PlaceholderWebApp::new(cc, start)))),
+            Box::new(move |cc| {
+                let app =
+                    QuadsimApp::for_web(cc, start.scenario, &start.page_url, start.link_error);
+                // A link's scenario that parses but cannot start also lands here.
+                if let Some(message) = &app.start_error {
+                    log::warn!("{message}");
+                    show_notice(message);
+                }
+                Ok(Box::new(app))
+            }),
         )
         .await
         .map_err(|e| format!("the app could not start: {}", js_error_text(&e)))?;

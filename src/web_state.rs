@@ -5,22 +5,28 @@
 //! on every target so the app fills them the same way natively and on the web;
 //! [`PublishedState::publish`] only does something on wasm32.
 //!
-//! The contract (JSON, read by `tests/web/web.test.mjs`):
+//! The contract (JSON, read by `tests/web/web.test.mjs`; `QuadsimApp::published_state` fills it,
+//! `QuadsimApp::state_json` is its JSON text):
 //!
 //! ```text
 //! window.__quadsim = {
 //!   frame: 123,                       // frames drawn since start
 //!   t: 4.25,                          // simulated time, s
 //!   running: true,                    // false while paused or after the run ended
-//!   observers_enabled: true,          // both disturbance observers on
+//!   observers_enabled: true,          // the disturbance observers (and robust inputs) on
+//!   ghost: false,                     // whether the comparison run is on
+//!   ghost_run: null | { kind, t, position_err_norm, error },
+//!   learning_phase: "tracking (weights frozen)",
 //!   metrics: { position_err_norm: 0.02,   // current |P - P_d|, m (a number)
 //!              ...every field of quadsim::sim::Metrics, named and shaped as in the JSON that
 //!              `quadsim run --metrics out.json` writes (position_rms_steady: [x, y, z], ...) },
 //!   error: null,                      // or the message shown for a bad link / failed load
-//!   scenario_name: "default",
-//!   link: "http://host/?s=v1.…",      // what "copy link" copies
-//!   backend: "webgl" | "webgpu" | "",  // the wgpu backend in use
-//!   path_colors: [[255,140,0], ...],  // sRGB colours the 3D view draws the paths in
+//!   scenario_name: "paper-tracking",
+//!   link: "http://host/?s=v1.…",      // what "Copy link" copies
+//!   backend: "gl" | "webgpu" | "",    // the wgpu backend in use ("vulkan" etc. natively)
+//!   path_colors: [[115,184,255], ...],// sRGB colours the 3D view draws the paths in
+//!   invalid_fields: { "field.path": "why" },  // refused edits of the tuning panel
+//!   pending_reset: ["field", ...],    // edits that take effect on the next reset
 //!   controls: {                       // CSS pixels relative to the canvas' top-left corner
 //!     play_pause: {x, y, w, h}, observers_toggle: {...}, reset: {...}, copy_link: {...},
 //!     view_3d: {...}                  // the 3D view's rectangle
@@ -28,7 +34,16 @@
 //! }
 //! ```
 
+use std::collections::BTreeMap;
+
 use serde::Serialize;
+
+/// A gamma-space RGBA colour (floats in 0..=1, as the 3D view's colour constants are written) as
+/// 8-bit sRGB.
+pub fn srgb8(color: [f32; 4]) -> [u8; 3] {
+    let c = |x: f32| (x.clamp(0.0, 1.0) * 255.0).round() as u8;
+    [c(color[0]), c(color[1]), c(color[2])]
+}
 
 /// A control's screen rectangle in CSS pixels, relative to the canvas' top-left corner.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
@@ -63,6 +78,16 @@ pub struct PublishedControls {
     pub view_3d: Option<CssRect>,
 }
 
+/// The comparison ("ghost") run, when on.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct PublishedGhost {
+    /// What it changes (`GhostKind::label`).
+    pub kind: String,
+    pub t: f64,
+    pub position_err_norm: f64,
+    pub error: Option<String>,
+}
+
 /// Everything `window.__quadsim` holds; see the module documentation for the JSON shape.
 #[derive(Clone, Debug, Default, PartialEq, Serialize)]
 pub struct PublishedState {
@@ -70,6 +95,9 @@ pub struct PublishedState {
     pub t: f64,
     pub running: bool,
     pub observers_enabled: bool,
+    pub ghost: bool,
+    pub ghost_run: Option<PublishedGhost>,
+    pub learning_phase: String,
     /// Run metrics by name (see [`Self::set_metrics`]); serde_json writes each `f64` in its
     /// shortest exact form, so the page reads the very same bits (NaN and infinities: `null`).
     pub metrics: serde_json::Map<String, serde_json::Value>,
@@ -79,6 +107,10 @@ pub struct PublishedState {
     pub backend: String,
     /// sRGB colours the 3D view draws the paths in (the screenshot test looks for them).
     pub path_colors: Vec<[u8; 3]>,
+    /// Refused tuning-panel edits, by field path.
+    pub invalid_fields: BTreeMap<String, String>,
+    /// Edits that take effect on the next reset.
+    pub pending_reset: Vec<String>,
     pub controls: PublishedControls,
 }
 

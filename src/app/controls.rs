@@ -370,15 +370,19 @@ impl QuadsimApp {
                     }
                 }
             });
-            #[cfg(not(target_arch = "wasm32"))]
             ui.menu_button("Files", |ui| self.files_ui(ui));
             let r = ui
                 .button("Copy link")
                 .on_hover_text("copy a link to this setup");
             self.rects.copy_link = Some(r.rect);
             if r.clicked() {
-                ui.ctx().copy_text(self.share_link());
-                self.set_info("link copied");
+                match self.share_link() {
+                    Ok(link) => {
+                        ui.ctx().copy_text(link);
+                        self.set_info("link to this scenario copied");
+                    }
+                    Err(e) => self.set_error(format!("no link: {e}")),
+                }
             }
             if ui
                 .button("Help")

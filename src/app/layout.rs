@@ -207,6 +207,7 @@ impl QuadsimApp {
             Arc::new(frame),
             self.camera,
         );
+        self.rects.view_3d = Some(response.rect);
         let pan = response.dragged_by(egui::PointerButton::Secondary)
             || response.dragged_by(egui::PointerButton::Middle)
             || (response.dragged_by(egui::PointerButton::Primary)

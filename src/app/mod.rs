@@ -12,6 +12,8 @@
 pub mod controls;
 #[cfg(not(target_arch = "wasm32"))]
 pub mod files;
+#[cfg(target_arch = "wasm32")]
+pub mod files_web;
 pub mod ghost;
 pub mod layout;
 #[cfg(not(target_arch = "wasm32"))]
@@ -23,13 +25,19 @@ use std::collections::BTreeMap;
 use eframe::egui;
 use serde::{Deserialize, Serialize};
 
-use crate::render::{OrbitCamera, SceneCallbackResources};
+use crate::render::scene::REFERENCE_COLOR;
+use crate::render::{OrbitCamera, SceneCallbackResources, error_colormap};
 use crate::scenario::{DEFAULT_SCENARIO, Scenario, ScenarioError};
 use crate::sim::{SimError, Simulation};
+use crate::web_state::{CssRect, PublishedControls, PublishedGhost, PublishedState, srgb8};
 
 pub use controls::{RunControls, TimeWindow};
 pub use ghost::{GhostKind, GhostRun};
 pub use layout::PlotGroups;
+
+/// Web: the longest a paused app waits before drawing (and publishing its state) again.
+#[cfg(target_arch = "wasm32")]
+const WEB_IDLE_REPAINT: std::time::Duration = std::time::Duration::from_millis(250);
 
 /// The presets offered one click away (built-in scenario name, button text).
 pub const PRESETS: [(&str, &str); 4] = [
@@ -82,7 +90,8 @@ impl Default for UiState {
     }
 }
 
-/// Paths typed into the Files menu (native only; the web build hides it).
+/// Paths typed into the Files menu (native only; on the web the Files menu downloads and uploads
+/// through the browser instead).
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(default)]
 pub struct FilePaths {
@@ -121,6 +130,8 @@ pub struct ControlRects {
     pub reset: Option<egui::Rect>,
     /// Copy-link button.
     pub copy_link: Option<egui::Rect>,
+    /// The 3D view.
+    pub view_3d: Option<egui::Rect>,
 }
 
 /// A note shown in the status bar.
@@ -164,10 +175,23 @@ pub struct QuadsimApp {
     fit_pending: bool,
     /// Text of the "jump to time" field.
     pub jump_text: String,
-    /// Base of the shareable link (`copy link`).
-    pub link_base: String,
+    /// The page the share link ("Copy link") points at: the browser page's own URL on the web,
+    /// [`crate::share::LOCAL_PAGE_URL`] natively.
+    pub page_url: String,
+    /// Why the scenario the app was started with (a link's, on the web) could not be used; kept
+    /// in the published `error` until another scenario is loaded.
+    pub start_error: Option<String>,
     /// Whether the app runs in a window with a wgpu renderer (3D view available).
     pub has_renderer: bool,
+    /// The wgpu backend in use (`"gl"`, `"webgpu"`, `"vulkan"`, ...), empty without a renderer.
+    pub backend: String,
+    /// Frames drawn since start.
+    pub frame: u64,
+    /// CSS pixels (web) or physical points per egui point: `ctx.zoom_factor()` of the last frame.
+    zoom_factor: f32,
+    /// Web: the scenario file the user is uploading, until it has been read.
+    #[cfg(target_arch = "wasm32")]
+    pending_upload: Option<crate::web::PendingUpload>,
     /// Native: frames to run before exiting, and where to save a screenshot first.
     #[cfg(not(target_arch = "wasm32"))]
     pub auto_exit: Option<native::AutoExit>,
@@ -212,8 +236,14 @@ impl QuadsimApp {
             reference_path: Vec::new(),
             fit_pending: true,
             jump_text: String::new(),
-            link_base: "https://quadsim.example/".into(),
+            page_url: crate::share::LOCAL_PAGE_URL.into(),
+            start_error: None,
             has_renderer: false,
+            backend: String::new(),
+            frame: 0,
+            zoom_factor: 1.0,
+            #[cfg(target_arch = "wasm32")]
+            pending_upload: None,
             #[cfg(not(target_arch = "wasm32"))]
             auto_exit: None,
             #[cfg(not(target_arch = "wasm32"))]
@@ -256,7 +286,33 @@ impl QuadsimApp {
         if let Some(rs) = cc.wgpu_render_state.as_ref() {
             SceneCallbackResources::install_in_render_state(rs);
             app.has_renderer = true;
+            app.backend = rs.adapter.get_info().backend.to_str().to_owned();
         }
+        app
+    }
+
+    /// The app in a browser page (`crate::web::start`): runs `scenario` (the page link's, or the
+    /// default one), shares links to `page_url`, reports `start_error` (why the link's scenario
+    /// was not used) and starts playing.
+    pub fn for_web(
+        cc: &eframe::CreationContext<'_>,
+        scenario: Scenario,
+        page_url: &str,
+        start_error: Option<String>,
+    ) -> Self {
+        let mut app = Self::from_creation_context(cc, Some(scenario));
+        app.page_url = page_url.to_owned();
+        // A scenario that parses but cannot start has made `new` fall back to the default.
+        app.start_error = start_error.or_else(|| {
+            app.notice
+                .as_ref()
+                .filter(|n| n.error)
+                .map(|n| format!("{}. Running the default scenario instead.", n.text))
+        });
+        if let Some(e) = &app.start_error {
+            app.set_error(e.clone());
+        }
+        app.controls.playing = true;
         app
     }
 
@@ -300,6 +356,7 @@ impl QuadsimApp {
         self.scenario = scenario.clone();
         self.draft = scenario;
         self.field_errors.clear();
+        self.start_error = None;
         self.reset();
         self.fit_pending = true;
     }
@@ -404,80 +461,84 @@ impl QuadsimApp {
         }
     }
 
-    /// The state the web demo publishes on `window.__quadsim` (rectangles in points).
-    pub fn state_json(&self) -> String {
-        let rect = |r: Option<egui::Rect>| {
-            r.map(|r| {
-                serde_json::json!({ "x": r.min.x, "y": r.min.y, "w": r.width(), "h": r.height() })
-            })
-        };
-        let metrics = self.sim.metrics();
-        let mut m = serde_json::to_value(&metrics).unwrap_or_else(|_| serde_json::json!({}));
-        if let Some(obj) = m.as_object_mut() {
-            obj.insert(
-                "position_err_norm".into(),
-                serde_json::json!(self.sim.latest().position_error_norm()),
-            );
-        }
-        let error = self.sim.failure().map(|e| e.to_string()).or_else(|| {
-            self.notice
-                .as_ref()
-                .filter(|n| n.error)
-                .map(|n| n.text.clone())
-        });
-        let ghost = self.ghost.as_ref().map(|g| {
-            serde_json::json!({
-                "kind": g.kind.label(),
-                "t": g.sim.time(),
-                "position_err_norm": g.sim.latest().position_error_norm(),
-                "error": g.sim.failure().map(|e| e.to_string()),
-            })
-        });
-        serde_json::json!({
-            "t": self.sim.time(),
-            "running": self.controls.playing,
-            "scenario": self.scenario.name,
-            "observers_enabled": self.scenario.controller.observers.enabled,
-            "ghost": self.ghost.is_some(),
-            "ghost_run": ghost,
-            "learning_phase": self.learning_phase(),
-            "metrics": m,
-            "error": error,
-            "invalid_fields": self.field_errors,
-            "pending_reset": self.pending_reset,
-            "controls": {
-                "play_pause": rect(self.rects.play_pause),
-                "observers_toggle": rect(self.rects.observers_toggle),
-                "reset": rect(self.rects.reset),
-                "copy_link": rect(self.rects.copy_link),
+    /// The state the web demo publishes on `window.__quadsim` each frame (rectangles in CSS
+    /// pixels; see [`crate::web_state`] for the contract).
+    pub fn published_state(&self) -> PublishedState {
+        let rect = |r: Option<egui::Rect>| r.map(|r| CssRect::from_egui(r, self.zoom_factor));
+        let error = self
+            .sim
+            .failure()
+            .map(|e| e.to_string())
+            .or_else(|| self.start_error.clone())
+            .or_else(|| {
+                self.notice
+                    .as_ref()
+                    .filter(|n| n.error)
+                    .map(|n| n.text.clone())
+            });
+        let mut state = PublishedState {
+            frame: self.frame,
+            t: self.sim.time(),
+            running: self.controls.playing,
+            observers_enabled: self.scenario.controller.observers.enabled,
+            ghost: self.ghost.is_some(),
+            ghost_run: self.ghost.as_ref().map(|g| PublishedGhost {
+                kind: g.kind.label().to_string(),
+                t: g.sim.time(),
+                position_err_norm: g.sim.latest().position_error_norm(),
+                error: g.sim.failure().map(|e| e.to_string()),
+            }),
+            learning_phase: self.learning_phase().to_string(),
+            error,
+            scenario_name: self.scenario.name.clone(),
+            link: self.share_link().unwrap_or_default(),
+            backend: self.backend.clone(),
+            // The reference path, and the flown path at its smallest error (most of a good run).
+            path_colors: vec![srgb8(REFERENCE_COLOR), srgb8(error_colormap(0.0))],
+            invalid_fields: self.field_errors.clone(),
+            pending_reset: self.pending_reset.iter().map(|s| s.to_string()).collect(),
+            controls: PublishedControls {
+                play_pause: rect(self.rects.play_pause),
+                observers_toggle: rect(self.rects.observers_toggle),
+                reset: rect(self.rects.reset),
+                copy_link: rect(self.rects.copy_link),
+                view_3d: rect(self.rects.view_3d),
             },
-        })
-        .to_string()
+            ..Default::default()
+        };
+        state.set_metrics(&self.sim.metrics(), self.sim.latest().position_error_norm());
+        state
     }
 
-    /// A link that reopens this configuration (scenario name and the observer switch).
-    pub fn share_link(&self) -> String {
-        format!(
-            "{}?scenario={}&observers={}&t={:.1}",
-            self.link_base,
-            self.scenario.name,
-            if self.scenario.controller.observers.enabled {
-                "on"
-            } else {
-                "off"
-            },
-            self.sim.time()
-        )
+    /// [`Self::published_state`] as JSON text.
+    pub fn state_json(&self) -> String {
+        self.published_state().to_json()
+    }
+
+    /// A link that reopens the running scenario ([`crate::share`]'s `?s=v1.…` on
+    /// [`Self::page_url`]); what "Copy link" copies.
+    pub fn share_link(&self) -> Result<String, crate::share::LinkError> {
+        crate::share::link_for_scenario(&self.page_url, &self.scenario)
     }
 
     /// Runs one frame of simulation (within the wall-time budget) and draws the whole app.
     pub fn frame_ui(&mut self, ui: &mut egui::Ui) {
+        self.frame += 1;
+        self.zoom_factor = ui.ctx().zoom_factor();
+        #[cfg(target_arch = "wasm32")]
+        self.poll_upload();
         self.keyboard(ui.ctx());
         self.advance(ui.ctx());
         self.apply_draft();
         self.layout_ui(ui);
         if self.controls.playing || self.controls.run_target.is_some() {
             ui.ctx().request_repaint();
+        }
+        #[cfg(target_arch = "wasm32")]
+        {
+            // Keep `window.__quadsim` fresh (and the page visibly alive) while paused, too.
+            ui.ctx().request_repaint_after(WEB_IDLE_REPAINT);
+            self.published_state().publish();
         }
     }
 

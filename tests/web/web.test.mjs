@@ -13,14 +13,17 @@
 //     frame: number,              // frames drawn since start
 //     t: number,                  // simulated time, s
 //     running: boolean,           // false while paused or once the run has ended
-//     observers_enabled: boolean, // both disturbance observers on
+//     observers_enabled: boolean, // the disturbance observers (and robust inputs) on
+//     ghost: boolean, ghost_run: null|{kind,t,position_err_norm,error}, learning_phase: string,
 //     metrics: { position_err_norm: number,   // current |P - P_d|, m
 //                ...every field of quadsim::sim::Metrics as `quadsim run --metrics` writes it },
 //     error: string|null,         // message shown for a bad link (the default scenario then runs)
-//     scenario_name: string,      // `name` of the scenario running
+//     scenario_name: string,      // `name` of the scenario running (default: "paper-tracking")
 //     link: string,               // the share link of the scenario running ("copy link" copies it)
 //     backend: string,            // wgpu backend: "gl" (WebGL2) or "webgpu"
-//     path_colors: [[r,g,b], ...],// sRGB colours the 3D view draws the paths in
+//     path_colors: [[r,g,b], ...],// sRGB colours the 3D view draws the paths in (reference,
+//                                 // flown path at its smallest error)
+//     invalid_fields: {}, pending_reset: [],  // tuning-panel state
 //     controls: {                 // CSS pixels relative to the canvas' top-left corner
 //       play_pause: {x,y,w,h}, observers_toggle: {x,y,w,h}, reset: {x,y,w,h},
 //       copy_link: {x,y,w,h}, view_3d: {x,y,w,h}
@@ -29,7 +32,8 @@
 //   window.__quadsim_first_frame_ms = performance.now() at the first published frame.
 //
 // Page elements: #quadsim_error (fatal start-up error), #quadsim_notice (bad link, non-fatal).
-// Tunables: QUADSIM_ERR_BOUND (m, default 0.2), QUADSIM_BIN (native quadsim binary: when set, the
+// Tunables: QUADSIM_ERR_BOUND (m, default 0.06: the paper tracking run's |P - P_d| stays below
+// 0.0586 m from t = 3 s on, natively and here), QUADSIM_ERR_AFTER (s, default 3), QUADSIM_BIN (native quadsim binary: when set, the
 // custom-link test also runs `$QUADSIM_BIN run --quiet --url <link> --metrics <file>` and checks
 // every metric it writes equals the page's, bit for bit).
 
@@ -44,7 +48,9 @@ import {
   scenarioFromLink, linkForScenario, countColours,
 } from './harness.mjs';
 
-const ERR_BOUND = Number(process.env.QUADSIM_ERR_BOUND ?? 0.2);
+const ERR_BOUND = Number(process.env.QUADSIM_ERR_BOUND ?? 0.06);
+const ERR_AFTER = Number(process.env.QUADSIM_ERR_AFTER ?? 3);
+const DEFAULT_SCENARIO = 'paper-tracking';
 const LONG = 120_000;
 
 let server;
@@ -103,12 +109,15 @@ function setTomlKey(toml, section, key, value) {
 }
 
 /**
- * Makes a custom scenario out of the default one's TOML: a new `name` and a short
- * `[run] duration`, so the run ends within the test (the names of quadsim::scenario::Scenario).
+ * Makes a custom scenario out of the default one's TOML: a new `name`, a short `[run] duration`
+ * (so the run ends within the test) with its steady window inside it, and a different helix
+ * radius (the names of quadsim::scenario::Scenario).
  */
 function customScenario(defaultToml) {
-  const named = setTomlKey(defaultToml, null, 'name', '"web-test-custom"');
-  return setTomlKey(named, 'run', 'duration', '3.0');
+  let toml = setTomlKey(defaultToml, null, 'name', '"web-test-custom"');
+  toml = setTomlKey(toml, 'run', 'duration', '3.0');
+  toml = setTomlKey(toml, 'run', 'steady_window_start', '1.5');
+  return setTomlKey(toml, 'reference', 'radius', '0.4');
 }
 
 test('the page loads with the default backend and draws frames', { timeout: LONG }, async () => {
@@ -126,14 +135,18 @@ test('?webgl forces WebGL2; the sim runs and the tracking error drops', { timeou
     const first = await waitForState(page, (s) => s.t > 0);
     assert.equal(first.backend, 'gl');
     assert.equal(first.running, true);
-    const later = await waitForState(page, (s, bound) => s.t > 2 && s.metrics.position_err_norm < bound, ERR_BOUND, 90_000);
+    assert.equal(first.scenario_name, DEFAULT_SCENARIO);
+    const later = await waitForState(
+      page, (s, [after, bound]) => s.t > after && s.metrics.position_err_norm < bound, [ERR_AFTER, ERR_BOUND], 90_000);
     assert.ok(later.t > first.t, 'sim time advances');
+    assert.ok(first.metrics.position_err_norm > ERR_BOUND, `the run starts off the path: ${first.metrics.position_err_norm}`);
   });
 });
 
 test('pause stops time; observers off make the error grow', { timeout: LONG }, async () => {
   await withPage(`${server.url}?webgl`, async (page) => {
-    await waitForState(page, (s, bound) => s.t > 2 && s.metrics.position_err_norm < bound, ERR_BOUND, 90_000);
+    await waitForState(
+      page, (s, [after, bound]) => s.t > after && s.metrics.position_err_norm < bound, [ERR_AFTER, ERR_BOUND], 90_000);
 
     await clickControl(page, 'play_pause');
     const paused = await waitForState(page, (s) => s.running === false);
@@ -171,6 +184,7 @@ test('a link with a custom scenario reproduces it, bit for bit', { timeout: 2 * 
       assert.equal(s.error, null);
       assert.equal(s.scenario_name, 'web-test-custom');
       assert.match(scenarioFromLink(s.link), /web-test-custom/);
+      assert.match(scenarioFromLink(s.link), /radius = 0\.4\b/);
       runs.push(await waitForState(page, (s) => s.running === false && s.t >= 3.0 - 1e-9, null, 90_000));
     });
   }
@@ -219,7 +233,7 @@ for (const [what, query] of [
       const notice = await visibleText(page, '#quadsim_notice');
       assert.ok(notice && notice.length > 10, `visible notice: ${notice}`);
       assert.equal(await visibleText(page, '#quadsim_error'), null, 'not a fatal error');
-      assert.equal(s.scenario_name, 'default');
+      assert.equal(s.scenario_name, DEFAULT_SCENARIO);
       assert.equal(s.running, true);
     });
   });
@@ -227,7 +241,9 @@ for (const [what, query] of [
 
 test('a screenshot of the 3D view shows the paths in their colours', { timeout: LONG }, async () => {
   await withPage(`${server.url}?webgl`, async (page) => {
-    const s = await waitForState(page, (s) => s.t > 1 && s.controls.view_3d && s.path_colors.length > 0);
+    // The flown path is coloured by |P - P_d| relative to its largest value so far: once the run
+    // has settled (t > 8 s) most of it has the colour of the smallest error, path_colors[1].
+    const s = await waitForState(page, (s) => s.t > 8 && s.controls.view_3d && s.path_colors.length > 0, null, 90_000);
     const canvas = await page.locator('#quadsim_canvas').boundingBox();
     const v = s.controls.view_3d;
     const png = await page.screenshot({ clip: { x: canvas.x + v.x, y: canvas.y + v.y, width: v.w, height: v.h } });

@@ -1,0 +1,137 @@
+//! The Files menu in the browser: no file system, so the scenario TOML, the recording CSV, the
+//! metrics JSON and the critic weights are offered as downloads ([`crate::web::download_text`]),
+//! and a scenario TOML is opened through the browser's file dialog
+//! ([`crate::web::pick_text_file`], read without blocking and picked up by the next frame).
+
+use eframe::egui;
+
+use super::QuadsimApp;
+use crate::export::{metrics_json, write_csv};
+use crate::scenario::Scenario;
+
+/// A file name made of the scenario name (letters, digits, `-`, `_`, `.` kept).
+fn file_stem(name: &str) -> String {
+    let stem: String = name
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || "-_.".contains(c) {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect();
+    if stem.is_empty() {
+        "scenario".into()
+    } else {
+        stem
+    }
+}
+
+impl QuadsimApp {
+    fn download(&mut self, file_name: &str, mime: &str, text: Result<String, String>) {
+        match text.and_then(|t| crate::web::download_text(file_name, mime, &t)) {
+            Ok(()) => self.set_info(format!("{file_name} downloaded")),
+            Err(e) => self.set_error(format!("{file_name}: {e}")),
+        }
+    }
+
+    /// Downloads the running scenario as TOML. Files it names (a weights file) resolve against
+    /// the built-in assets when it is opened again, here or in a share link.
+    pub fn download_scenario(&mut self) {
+        let text = self.scenario.to_toml_string().map_err(|e| e.to_string());
+        let name = format!("{}.toml", file_stem(&self.scenario.name));
+        self.download(&name, "application/toml", text);
+    }
+
+    /// Downloads the recording as CSV.
+    pub fn download_csv(&mut self) {
+        let mut buf = Vec::new();
+        let text = write_csv(self.sim.recording(), &mut buf)
+            .map_err(|e| e.to_string())
+            .and_then(|()| String::from_utf8(buf).map_err(|e| e.to_string()));
+        let name = format!("{}-recording.csv", file_stem(&self.scenario.name));
+        self.download(&name, "text/csv", text);
+    }
+
+    /// Downloads the metrics (and the comparison's, if on) as JSON.
+    pub fn download_metrics(&mut self) {
+        let text = match &self.ghost {
+            None => Ok(metrics_json(&self.sim.metrics())),
+            Some(g) => serde_json::to_string_pretty(&serde_json::json!({
+                "run": self.sim.metrics(),
+                "comparison": { "kind": g.kind.label(), "metrics": g.sim.metrics(),
+                                "failure": g.sim.failure().map(|e| e.to_string()) },
+            }))
+            .map_err(|e| e.to_string()),
+        };
+        let name = format!("{}-metrics.json", file_stem(&self.scenario.name));
+        self.download(&name, "application/json", text);
+    }
+
+    /// Downloads the current critic weights (the format `quadsim learn` writes).
+    pub fn download_weights(&mut self) {
+        let text = serde_json::to_string_pretty(&self.sim.weights()).map_err(|e| e.to_string());
+        let name = format!("{}-weights.json", file_stem(&self.scenario.name));
+        self.download(&name, "application/json", text);
+    }
+
+    /// Opens the browser's file dialog for a scenario TOML; [`Self::poll_upload`] loads it.
+    pub fn upload_scenario(&mut self, ctx: &egui::Context) {
+        match crate::web::pick_text_file(".toml,text/plain", ctx) {
+            Ok(pending) => self.pending_upload = Some(pending),
+            Err(e) => self.set_error(format!("open scenario: {e}")),
+        }
+    }
+
+    /// Loads the uploaded scenario once the browser has read it (called every frame).
+    pub(crate) fn poll_upload(&mut self) {
+        let Some(result) = self.pending_upload.as_ref().and_then(|p| p.take()) else {
+            return;
+        };
+        self.pending_upload = None;
+        match result {
+            Ok(file) => match Scenario::from_shared_toml(&file.text, &file.name) {
+                Ok(s) => {
+                    self.load_scenario(s);
+                    if !self.notice.as_ref().is_some_and(|n| n.error) {
+                        self.set_info(format!("opened {}", file.name));
+                    }
+                }
+                Err(e) => self.set_error(e.to_string()),
+            },
+            Err(e) => self.set_error(e),
+        }
+    }
+
+    /// The Files menu (browser): downloads and the scenario upload.
+    pub fn files_ui(&mut self, ui: &mut egui::Ui) {
+        ui.set_min_width(220.0);
+        if ui
+            .button("Open scenario TOML…")
+            .on_hover_text("load a scenario file from this computer")
+            .clicked()
+        {
+            self.upload_scenario(ui.ctx());
+            ui.close();
+        }
+        ui.separator();
+        ui.weak("Download");
+        if ui.button("Scenario TOML").clicked() {
+            self.download_scenario();
+            ui.close();
+        }
+        if ui.button("Recording CSV").clicked() {
+            self.download_csv();
+            ui.close();
+        }
+        if ui.button("Metrics JSON").clicked() {
+            self.download_metrics();
+            ui.close();
+        }
+        if ui.button("Critic weights JSON").clicked() {
+            self.download_weights();
+            ui.close();
+        }
+    }
+}

@@ -2,9 +2,13 @@
 # Builds the browser demo into a self-contained static site folder (default dist/web/):
 #   index.html, quadsim.js (wasm-bindgen glue), quadsim_bg.wasm (after wasm-opt).
 #
-#   scripts/build-web.sh            # release build, wasm-bindgen, wasm-opt -O2, sizes
-#   scripts/build-web.sh --no-opt   # skip wasm-opt (about 100 s saved; larger wasm)
+#   scripts/build-web.sh            # web-release build, wasm-bindgen, wasm-opt, sizes
+#   scripts/build-web.sh --no-opt   # skip wasm-opt (minutes saved; larger wasm)
 #   OUT_DIR=somewhere scripts/build-web.sh
+#   WEB_PROFILE=release WASM_OPT_FLAGS=-O2 scripts/build-web.sh   # the speed-tuned variant
+#
+# WEB_PROFILE (default web-release: Cargo.toml's size-tuned profile, opt-level "z", fat LTO, one
+# codegen unit) picks the cargo profile; WASM_OPT_FLAGS (default -Oz) the wasm-opt level.
 #
 # Needs: the wasm32-unknown-unknown target (rustup target add wasm32-unknown-unknown), the
 # wasm-bindgen CLI at exactly the version Cargo.toml pins, and node + the npm packages of
@@ -19,7 +23,7 @@ optimize=1
 for arg in "$@"; do
   case "$arg" in
     --no-opt) optimize=0 ;;
-    -h|--help) sed -n '2,15p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,20p' "$0"; exit 0 ;;
     *) echo "build-web: unknown argument '$arg' (try --help)" >&2; exit 2 ;;
   esac
 done
@@ -48,17 +52,20 @@ fi
 
 # --- build -------------------------------------------------------------------------------------
 target_dir="${CARGO_TARGET_DIR:-$root/target}"
-echo "build-web: cargo (release, wasm32-unknown-unknown) ..."
-cargo rustc --lib --release --target wasm32-unknown-unknown --crate-type cdylib
-wasm="$target_dir/wasm32-unknown-unknown/release/quadsim.wasm"
+profile="${WEB_PROFILE:-web-release}"
+opt_flags="${WASM_OPT_FLAGS:--Oz}"
+echo "build-web: cargo (profile $profile, wasm32-unknown-unknown) ..."
+cargo rustc --lib --profile "$profile" --target wasm32-unknown-unknown --crate-type cdylib
+wasm="$target_dir/wasm32-unknown-unknown/$profile/quadsim.wasm"
 
 stage="$(mktemp -d)"
 trap 'rm -rf "$stage"' EXIT
 echo "build-web: wasm-bindgen $cli --target web ..."
 wasm-bindgen --target web --no-typescript --out-dir "$stage" --out-name quadsim "$wasm"
 if [[ $optimize == 1 ]]; then
-  echo "build-web: wasm-opt -O2 ..."
-  "$wasm_opt" -O2 "$stage/quadsim_bg.wasm" -o "$stage/quadsim_bg.opt.wasm"
+  echo "build-web: wasm-opt $opt_flags ..."
+  # shellcheck disable=SC2086 # the flags are a list
+  "$wasm_opt" $opt_flags "$stage/quadsim_bg.wasm" -o "$stage/quadsim_bg.opt.wasm"
   mv "$stage/quadsim_bg.opt.wasm" "$stage/quadsim_bg.wasm"
 fi
 cp assets/web/index.html "$stage/"

@@ -241,9 +241,13 @@ for (const [what, query] of [
 
 test('a screenshot of the 3D view shows the paths in their colours', { timeout: LONG }, async () => {
   await withPage(`${server.url}?webgl`, async (page) => {
+    // A larger page than the other tests' (800 x 520 leaves the 3D view about 200 x 130 CSS px
+    // beside the tuning panel, too few path pixels to count reliably).
+    await page.setViewportSize({ width: 1280, height: 800 });
     // The flown path is coloured by |P - P_d| relative to its largest value so far: once the run
-    // has settled (t > 8 s) most of it has the colour of the smallest error, path_colors[1].
-    const s = await waitForState(page, (s) => s.t > 8 && s.controls.view_3d && s.path_colors.length > 0, null, 90_000);
+    // has settled (t > 10 s) most of it has about the colour of the smallest error, path_colors[1].
+    const s = await waitForState(
+      page, (s) => s.t > 10 && s.controls.view_3d && s.controls.view_3d.w > 300 && s.path_colors.length > 0, null, 90_000);
     const canvas = await page.locator('#quadsim_canvas').boundingBox();
     const v = s.controls.view_3d;
     const png = await page.screenshot({ clip: { x: canvas.x + v.x, y: canvas.y + v.y, width: v.w, height: v.h } });

@@ -29,7 +29,8 @@
 //!   pending_reset: ["field", ...],    // edits that take effect on the next reset
 //!   controls: {                       // CSS pixels relative to the canvas' top-left corner
 //!     play_pause: {x, y, w, h}, observers_toggle: {...}, reset: {...}, copy_link: {...},
-//!     view_3d: {...}                  // the 3D view's rectangle
+//!     view_3d: {...},                 // the 3D view's rectangle
+//!     files_menu: {...}, download_scenario: {...} | null   // the latter while Files is open
 //!   }
 //! }
 //! ```
@@ -76,6 +77,9 @@ pub struct PublishedControls {
     pub reset: Option<CssRect>,
     pub copy_link: Option<CssRect>,
     pub view_3d: Option<CssRect>,
+    pub files_menu: Option<CssRect>,
+    /// The Files menu's "Scenario TOML" download (web), while the menu is open.
+    pub download_scenario: Option<CssRect>,
 }
 
 /// The comparison ("ghost") run, when on.

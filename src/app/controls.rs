@@ -370,7 +370,8 @@ impl QuadsimApp {
                     }
                 }
             });
-            ui.menu_button("Files", |ui| self.files_ui(ui));
+            let r = ui.menu_button("Files", |ui| self.files_ui(ui));
+            self.rects.files_menu = Some(r.response.rect);
             let r = ui
                 .button("Copy link")
                 .on_hover_text("copy a link to this setup");

@@ -117,7 +117,9 @@ impl QuadsimApp {
         }
         ui.separator();
         ui.weak("Download");
-        if ui.button("Scenario TOML").clicked() {
+        let r = ui.button("Scenario TOML");
+        self.rects.download_scenario = Some(r.rect);
+        if r.clicked() {
             self.download_scenario();
             ui.close();
         }

@@ -132,6 +132,10 @@ pub struct ControlRects {
     pub copy_link: Option<egui::Rect>,
     /// The 3D view.
     pub view_3d: Option<egui::Rect>,
+    /// The Files menu button.
+    pub files_menu: Option<egui::Rect>,
+    /// Web: the Files menu's "Scenario TOML" download entry, while the menu is open.
+    pub download_scenario: Option<egui::Rect>,
 }
 
 /// A note shown in the status bar.
@@ -503,6 +507,8 @@ impl QuadsimApp {
                 reset: rect(self.rects.reset),
                 copy_link: rect(self.rects.copy_link),
                 view_3d: rect(self.rects.view_3d),
+                files_menu: rect(self.rects.files_menu),
+                download_scenario: rect(self.rects.download_scenario),
             },
             ..Default::default()
         };
@@ -525,6 +531,7 @@ impl QuadsimApp {
     pub fn frame_ui(&mut self, ui: &mut egui::Ui) {
         self.frame += 1;
         self.zoom_factor = ui.ctx().zoom_factor();
+        self.rects.download_scenario = None;
         #[cfg(target_arch = "wasm32")]
         self.poll_upload();
         self.keyboard(ui.ctx());

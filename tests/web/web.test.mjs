@@ -26,7 +26,8 @@
 //     invalid_fields: {}, pending_reset: [],  // tuning-panel state
 //     controls: {                 // CSS pixels relative to the canvas' top-left corner
 //       play_pause: {x,y,w,h}, observers_toggle: {x,y,w,h}, reset: {x,y,w,h},
-//       copy_link: {x,y,w,h}, view_3d: {x,y,w,h}
+//       copy_link: {x,y,w,h}, view_3d: {x,y,w,h}, files_menu: {x,y,w,h},
+//       download_scenario: {x,y,w,h} (while the Files menu is open, else null)
 //     }
 //   }
 //   window.__quadsim_first_frame_ms = performance.now() at the first published frame.
@@ -214,6 +215,19 @@ test('copy link puts the running scenario on the clipboard', { timeout: LONG }, 
       return text.includes('s=v1.') ? text : null;
     }, null, { timeout: 30_000, polling: 200 }).then((h) => h.jsonValue());
     assert.equal(copied, s.link);
+  });
+});
+
+test('Files > Scenario TOML downloads the running scenario', { timeout: LONG }, async () => {
+  await withPage(`${server.url}?webgl`, async (page) => {
+    const s = await waitForState(page, (s) => s.frame > 2 && s.link.includes('s=v1.'));
+    await clickControl(page, 'files_menu');
+    const download = page.waitForEvent('download', { timeout: 30_000 });
+    await clickControl(page, 'download_scenario');
+    const file = await download;
+    assert.equal(file.suggestedFilename(), `${DEFAULT_SCENARIO}.toml`);
+    const text = fs.readFileSync(await file.path(), 'utf8');
+    assert.equal(text, scenarioFromLink(s.link), 'the download is the scenario the link carries');
   });
 });
 

@@ -486,48 +486,43 @@ impl Scenario {
                 climb_rate,
                 z0,
                 center,
-                yaw,
+                ..
             } => {
                 c.range("reference.radius", *radius, 0.0, 1e3, false);
                 c.range("reference.omega", *omega, -100.0, 100.0, false);
                 c.range("reference.climb_rate", *climb_rate, -100.0, 100.0, false);
                 c.range("reference.z0", *z0, -1e4, 1e4, false);
                 c.all_finite("reference.center", center, 1e4);
-                c.range("reference.yaw.value", yaw.value, -100.0, 100.0, false);
-                c.range("reference.yaw.rate", yaw.rate, -10.0, 10.0, false);
             }
-            ReferenceSpec::Hover { position, yaw } => {
+            ReferenceSpec::Hover { position, .. } => {
                 c.all_finite("reference.position", position, 1e4);
-                c.range("reference.yaw.value", yaw.value, -100.0, 100.0, false);
-                c.range("reference.yaw.rate", yaw.rate, -10.0, 10.0, false);
             }
             ReferenceSpec::Circle {
                 center,
                 radius,
                 omega,
-                yaw,
+                ..
             } => {
                 c.all_finite("reference.center", center, 1e4);
                 c.range("reference.radius", *radius, 0.0, 1e3, false);
                 c.range("reference.omega", *omega, -100.0, 100.0, false);
-                c.range("reference.yaw.value", yaw.value, -100.0, 100.0, false);
-                c.range("reference.yaw.rate", yaw.rate, -10.0, 10.0, false);
             }
             ReferenceSpec::Lissajous {
                 center,
                 amplitude,
                 omega,
                 phase,
-                yaw,
+                ..
             } => {
                 c.all_finite("reference.center", center, 1e4);
                 c.all_finite("reference.amplitude", amplitude, 1e3);
                 c.all_finite("reference.omega", omega, 100.0);
                 c.all_finite("reference.phase", phase, 1e3);
-                c.range("reference.yaw.value", yaw.value, -100.0, 100.0, false);
-                c.range("reference.yaw.rate", yaw.rate, -10.0, 10.0, false);
             }
         }
+        let yaw = self.reference.yaw();
+        c.range("reference.yaw.value", yaw.value, -100.0, 100.0, false);
+        c.range("reference.yaw.rate", yaw.rate, -10.0, 10.0, false);
         match &self.disturbance {
             DisturbanceSpec::None => {}
             DisturbanceSpec::Constant { force, torque } => {

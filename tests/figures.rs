@@ -76,3 +76,42 @@ fn figures_without_an_adapter_name_the_package_and_exit_3() {
     assert!(!err.contains("panicked"), "{err}");
     assert!(!dir.join("fig03-weights.png").exists());
 }
+
+#[test]
+fn screenshot_command_writes_the_app_layout_and_single_views() {
+    let dir = std::env::temp_dir().join(format!("quadsim-screenshot-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("dir");
+    for view in ["all", "3d", "weights"] {
+        let out = dir.join(format!("{view}.png"));
+        let result = Command::new(env!("CARGO_BIN_EXE_quadsim"))
+            .args([
+                "screenshot",
+                "paper-tracking",
+                "--at",
+                "3",
+                "--size",
+                "640x400",
+                "--view",
+                view,
+                "--out",
+            ])
+            .arg(&out)
+            .output()
+            .expect("runs");
+        let err = String::from_utf8_lossy(&result.stderr);
+        assert_eq!(result.status.code(), Some(0), "{view}: {err}");
+        let img = read_png(&out).expect("a PNG");
+        assert!(
+            img.width >= 640 && img.height >= 400,
+            "{view}: {}x{}",
+            img.width,
+            img.height
+        );
+        let colours: HashSet<[u8; 4]> = img
+            .pixels
+            .chunks_exact(4)
+            .map(|p| [p[0], p[1], p[2], p[3]])
+            .collect();
+        assert!(colours.len() > 50, "{view}: only {} colours", colours.len());
+    }
+}

@@ -323,3 +323,54 @@ fn full_scene_from_recording_with_ghost() {
     }
     assert!(!Bounds3::from_points(&frame.flown_path).is_empty());
 }
+
+/// The paper's tracking run, rendered as `quadsim screenshot` renders its 3D view: the flown path
+/// shows where the camera projects it (in its error colours, or the reference's where the two
+/// coincide) and the background is empty elsewhere.
+#[test]
+fn paper_scenario_screenshot_shows_the_path_where_the_camera_projects_it() {
+    use quadsim::scenario::Scenario;
+    use quadsim::sim::Simulation;
+    let gpu = gpu();
+    let s = Scenario::builtin("paper-tracking").expect("built-in scenario");
+    let mut sim = Simulation::new(&s).expect("scenario");
+    sim.run_until(20.0).expect("run");
+    let reference = sim.reference_path(0.0, s.run.duration, 2000);
+    let mut frame = SceneFrame::from_recording(sim.recording(), None, &reference);
+    frame.vehicle = None; // keep the vehicle from hiding path points
+    let camera = OrbitCamera::fitted(&frame.bounds());
+    let (w, h) = (800u32, 600u32);
+    let image = render::render_scene(&gpu, &frame, &camera, w, h).expect("render");
+    save("paper_tracking_20s.png", &image);
+    let reference_color = quadsim::render::scene::REFERENCE_COLOR;
+    let mut on_path = 0;
+    let mut checked = 0;
+    for i in (0..frame.flown_path.len()).step_by(23) {
+        let Some(px) = camera.pixel_from_world(frame.flown_path[i], [w, h]) else {
+            continue;
+        };
+        let (x, y) = (px[0].floor() as i32, px[1].floor() as i32);
+        checked += 1;
+        let near = (-1i32..=1)
+            .flat_map(|dy| (-1i32..=1).map(move |dx| (dx, dy)))
+            .any(|(dx, dy)| {
+                image
+                    .pixel((x + dx) as u32, (y + dy) as u32)
+                    .is_some_and(|p| is_path_color(p) || color_distance(p, reference_color) < 40.0)
+            });
+        on_path += near as usize;
+    }
+    assert!(checked > 50, "only {checked} path points checked");
+    assert!(
+        on_path * 10 >= checked * 9,
+        "{on_path} of {checked} projected path points show a path colour"
+    );
+    let bg = frame.style.background;
+    for (x, y) in [(3, 3), (w - 4, 3), (w / 5, 2), (3, h / 5)] {
+        let p = image.pixel(x, y).expect("inside");
+        assert!(
+            color_distance(p, bg) < 3.0,
+            "({x}, {y}) should be background, is {p:?}"
+        );
+    }
+}

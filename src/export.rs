@@ -112,3 +112,124 @@ pub fn write_csv(rec: &Recording, w: &mut impl Write) -> std::io::Result<()> {
 pub fn metrics_json(m: &Metrics) -> String {
     serde_json::to_string_pretty(m).unwrap_or_else(|e| format!("{{\"error\": \"{e}\"}}"))
 }
+
+/// A problem reading a recording CSV.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum CsvError {
+    /// The header is not the one [`write_csv`] writes.
+    #[error("line 1: not a quadsim recording: {0}")]
+    Header(String),
+    /// A cell that is not a number, or a row of the wrong length.
+    #[error("line {line}, column {column}: {message}")]
+    Cell {
+        /// 1-based line.
+        line: usize,
+        /// 1-based column.
+        column: usize,
+        /// What is wrong.
+        message: String,
+    },
+    /// More rows than a recording may hold.
+    #[error("more than {0} rows")]
+    TooLong(usize),
+}
+
+/// Most rows [`read_csv`] accepts (an hour at 100 Hz is 360,000).
+pub const MAX_CSV_ROWS: usize = 2_000_000;
+
+/// Reads a recording written by [`write_csv`] (the same columns in the same order) back.
+pub fn read_csv(text: &str) -> Result<Recording, CsvError> {
+    let mut lines = text.lines();
+    let header = lines.next().unwrap_or("").trim_end_matches('\r');
+    let expected = csv_header();
+    if header != expected {
+        let found: Vec<&str> = header.split(',').collect();
+        let first_bad = expected
+            .split(',')
+            .enumerate()
+            .find(|(k, name)| found.get(*k) != Some(name))
+            .map(|(k, name)| format!("column {} should be `{name}`", k + 1))
+            .unwrap_or_else(|| {
+                format!(
+                    "{} columns, expected {}",
+                    found.len(),
+                    expected.split(',').count()
+                )
+            });
+        return Err(CsvError::Header(first_bad));
+    }
+    let columns = expected.split(',').count();
+    let mut rec = Recording::default();
+    let mut values = Vec::with_capacity(columns);
+    for (k, line) in lines.enumerate() {
+        let line_no = k + 2;
+        let line = line.trim_end_matches('\r');
+        if line.is_empty() {
+            continue;
+        }
+        if rec.samples.len() >= MAX_CSV_ROWS {
+            return Err(CsvError::TooLong(MAX_CSV_ROWS));
+        }
+        values.clear();
+        for (c, cell) in line.split(',').enumerate() {
+            let v: f64 = cell.trim().parse().map_err(|_| CsvError::Cell {
+                line: line_no,
+                column: c + 1,
+                message: format!("`{cell}` is not a number"),
+            })?;
+            values.push(v);
+        }
+        if values.len() != columns {
+            return Err(CsvError::Cell {
+                line: line_no,
+                column: values.len().min(columns) + 1,
+                message: format!("{} values, expected {columns}", values.len()),
+            });
+        }
+        rec.samples.push(sample_from_row(&values));
+    }
+    Ok(rec)
+}
+
+fn sample_from_row(v: &[f64]) -> Sample {
+    let mut it = v.iter().copied();
+    let mut next = || it.next().unwrap_or(f64::NAN);
+    let mut s = Sample {
+        t: next(),
+        ..Default::default()
+    };
+    let v3 = |next: &mut dyn FnMut() -> f64| [next(), next(), next()];
+    s.position = v3(&mut next);
+    s.velocity = v3(&mut next);
+    s.attitude = v3(&mut next);
+    s.body_rates = v3(&mut next);
+    s.position_ref = v3(&mut next);
+    s.velocity_ref = v3(&mut next);
+    s.attitude_ref = v3(&mut next);
+    s.body_rates_ref = v3(&mut next);
+    s.e1.iter_mut()
+        .chain(s.e2.iter_mut())
+        .for_each(|x| *x = next());
+    s.d_p = v3(&mut next);
+    s.d_p_hat = v3(&mut next);
+    s.d_a = v3(&mut next);
+    s.d_a_hat = v3(&mut next);
+    s.w_c1
+        .iter_mut()
+        .chain(s.w_c2.iter_mut())
+        .for_each(|x| *x = next());
+    s.pwm_cmd
+        .iter_mut()
+        .chain(s.pwm.iter_mut())
+        .for_each(|x| *x = next());
+    s.thrust = next();
+    s.torque = v3(&mut next);
+    s.force_world = v3(&mut next);
+    s.hjb_residual = [next(), next()];
+    s.pi_flag = [next() != 0.0, next() != 0.0];
+    for b in s.saturated.iter_mut() {
+        *b = next() != 0.0;
+    }
+    s.probing = next() != 0.0;
+    s
+}

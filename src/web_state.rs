@@ -80,6 +80,10 @@ pub struct PublishedControls {
     pub files_menu: Option<CssRect>,
     /// The Files menu's "Scenario TOML" download (web), while the menu is open.
     pub download_scenario: Option<CssRect>,
+    /// The Files menu's "Recording CSV" download (web), while the menu is open.
+    pub download_csv: Option<CssRect>,
+    /// The Files menu's "Open recording CSV…" upload (web), while the menu is open.
+    pub upload_recording: Option<CssRect>,
 }
 
 /// The comparison ("ghost") run, when on.
@@ -116,6 +120,8 @@ pub struct PublishedState {
     /// Edits that take effect on the next reset.
     pub pending_reset: Vec<String>,
     pub controls: PublishedControls,
+    /// Samples of the recording opened from a CSV file (shown as the comparison), 0 if none.
+    pub loaded_recording_samples: usize,
 }
 
 impl PublishedState {

@@ -340,3 +340,45 @@ fn snapshot_help_overlay() {
     h.run_steps(3);
     h.snapshot_options("app_help_overlay", &snapshot_options());
 }
+
+#[test]
+fn an_exported_recording_reopens_as_the_comparison() {
+    let dir = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("app-tests");
+    std::fs::create_dir_all(&dir).expect("tmp dir");
+    let path = dir.join("recording.csv");
+    let _ = std::fs::remove_file(&path);
+    let mut h = app("paper-tracking");
+    h.state_mut().sim.run_until(2.0).expect("run");
+    let recorded = h.state().sim.recording().clone();
+    click(&mut h, "Files");
+    h.get_by_label("recording CSV")
+        .set_text_value_accesskit(&path.display().to_string());
+    h.run_steps(2);
+    h.state_mut().export_csv();
+    assert!(path.exists(), "exported to {}", path.display());
+    if h.query_by_label("View").is_none() {
+        click(&mut h, "Files");
+    }
+    h.get_by_label("View").click();
+    h.run_steps(2);
+    let shown = h
+        .state()
+        .comparison_recording()
+        .expect("the recording is the comparison");
+    assert_eq!(shown, &recorded, "the CSV round trip is exact");
+    // A file that is not a recording is refused with a message.
+    std::fs::write(&path, "not,a,recording\n1,2,3\n").expect("write");
+    if h.query_by_label("View").is_none() {
+        click(&mut h, "Files");
+    }
+    h.get_by_label("View").click();
+    h.run_steps(2);
+    assert!(
+        h.state()
+            .notice
+            .as_ref()
+            .is_some_and(|n| n.error && n.text.contains("line 1")),
+        "{:?}",
+        h.state().notice
+    );
+}

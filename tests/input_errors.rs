@@ -106,10 +106,10 @@ fn weights_of_the_wrong_length_are_refused() {
     std::fs::write(&file, r#"{"w_c1": [1,2,3], "w_c2": []}"#).expect("write");
     let mut s = parse(MINIMAL).expect("scenario");
     s.controller.weights_file = Some(file.display().to_string());
-    let e = Simulation::new(&s)
-        .err()
-        .expect("wrong-length weights accepted")
-        .to_string();
+    let e = match Simulation::new(&s) {
+        Ok(_) => panic!("wrong-length weights accepted"),
+        Err(e) => e.to_string(),
+    };
     assert!(e.contains("w_c1") && e.contains("9"), "{e}");
 }
 
@@ -264,4 +264,40 @@ fn cli_run_learn_compare_write_their_outputs() {
         out.contains("with observers") && out.contains("without observers"),
         "{out}"
     );
+}
+
+#[test]
+fn recording_csv_round_trips_and_bad_csv_is_refused_with_line_and_column() {
+    use quadsim::export::{read_csv, write_csv};
+    let mut s = Scenario::builtin("paper-learning").expect("scenario");
+    s.run.duration = 2.0;
+    s.run.steady_window_start = None;
+    let mut sim = Simulation::new(&s).expect("scenario");
+    sim.run_to_end(|_| {}).expect("run");
+    let mut buf = Vec::new();
+    write_csv(sim.recording(), &mut buf).expect("csv");
+    let text = String::from_utf8(buf).expect("utf-8");
+    let back = read_csv(&text).expect("reads back");
+    assert_eq!(&back, sim.recording(), "the CSV round trip is exact");
+    assert!(back.samples.iter().any(|x| x.probing));
+
+    let e = read_csv("t,pos_x\n1,2\n")
+        .expect_err("wrong header")
+        .to_string();
+    assert!(e.contains("line 1") && e.contains("column 3"), "{e}");
+    let mut lines: Vec<String> = text.lines().map(str::to_string).collect();
+    lines[3] = lines[3].replacen(',', ",abc,", 1);
+    let e = read_csv(&lines.join("\n"))
+        .expect_err("bad cell")
+        .to_string();
+    assert!(
+        e.contains("line 4") && e.contains("column 2") && e.contains("abc"),
+        "{e}"
+    );
+    lines[3] = "1,2,3".into();
+    let e = read_csv(&lines.join("\n"))
+        .expect_err("short row")
+        .to_string();
+    assert!(e.contains("line 4") && e.contains("3 values"), "{e}");
+    assert!(read_csv("").is_err());
 }

@@ -198,7 +198,16 @@ impl QuadsimApp {
             ui.end_row();
             let p = &mut self.ui_state.paths;
             path_row(ui, "recording CSV", &mut p.csv);
-            let csv = ui.button("Export").clicked();
+            let (csv, open_csv) = ui
+                .horizontal(|ui| {
+                    let export = ui.button("Export").clicked();
+                    let open = ui
+                        .button("View")
+                        .on_hover_text("show this recording as the dashed comparison")
+                        .clicked();
+                    (export, open)
+                })
+                .inner;
             ui.end_row();
             let p = &mut self.ui_state.paths;
             path_row(ui, "metrics JSON", &mut p.metrics);
@@ -222,6 +231,13 @@ impl QuadsimApp {
             }
             if csv {
                 self.export_csv();
+            }
+            if open_csv {
+                let path = PathBuf::from(self.ui_state.paths.csv.trim());
+                match std::fs::read_to_string(&path) {
+                    Ok(text) => self.open_recording_text(&path.display().to_string(), &text),
+                    Err(e) => self.set_error(format!("{}: {e}", path.display())),
+                }
             }
             if metrics {
                 self.export_metrics();

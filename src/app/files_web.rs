@@ -104,6 +104,26 @@ impl QuadsimApp {
         }
     }
 
+    /// Opens the browser's file dialog for a recording CSV; [`Self::poll_recording_upload`] shows it.
+    pub fn upload_recording(&mut self, ctx: &egui::Context) {
+        match crate::web::pick_text_file(".csv,text/csv,text/plain", ctx) {
+            Ok(pending) => self.pending_recording = Some(pending),
+            Err(e) => self.set_error(format!("open recording: {e}")),
+        }
+    }
+
+    /// Shows the uploaded recording once the browser has read it (called every frame).
+    pub(crate) fn poll_recording_upload(&mut self) {
+        let Some(result) = self.pending_recording.as_ref().and_then(|p| p.take()) else {
+            return;
+        };
+        self.pending_recording = None;
+        match result {
+            Ok(file) => self.open_recording_text(&file.name, &file.text),
+            Err(e) => self.set_error(e),
+        }
+    }
+
     /// The Files menu (browser): downloads and the scenario upload.
     pub fn files_ui(&mut self, ui: &mut egui::Ui) {
         ui.set_min_width(220.0);
@@ -115,6 +135,18 @@ impl QuadsimApp {
             self.upload_scenario(ui.ctx());
             ui.close();
         }
+        let r = ui
+            .button("Open recording CSV…")
+            .on_hover_text("show a recording exported earlier as the dashed comparison");
+        self.rects.upload_recording = Some(r.rect);
+        if r.clicked() {
+            self.upload_recording(ui.ctx());
+            ui.close();
+        }
+        if self.loaded_recording.is_some() && ui.button("Close opened recording").clicked() {
+            self.loaded_recording = None;
+            ui.close();
+        }
         ui.separator();
         ui.weak("Download");
         let r = ui.button("Scenario TOML");
@@ -123,7 +155,9 @@ impl QuadsimApp {
             self.download_scenario();
             ui.close();
         }
-        if ui.button("Recording CSV").clicked() {
+        let r = ui.button("Recording CSV");
+        self.rects.download_csv = Some(r.rect);
+        if r.clicked() {
             self.download_csv();
             ui.close();
         }

@@ -106,8 +106,8 @@ impl QuadsimApp {
         let rec = self.sim.recording();
         let index = self.controls.cursor_t.and_then(|t| rec.index_at(t));
         let frame = SceneFrame::from_recording(rec, index, &self.reference_path);
-        match &self.ghost {
-            Some(g) => frame.with_ghost(g.sim.recording(), Some(self.view_time())),
+        match self.comparison_recording() {
+            Some(g) => frame.with_ghost(g, Some(self.view_time())),
             None => frame,
         }
     }
@@ -241,7 +241,7 @@ impl QuadsimApp {
     fn plot_options(&self, height: f32) -> PlotOptions<'_> {
         PlotOptions {
             w_c1_optimal: self.sim.riccati_w_c1(),
-            ghost: self.ghost.as_ref().map(|g| g.sim.recording()),
+            ghost: self.comparison_recording(),
             cursor_t: Some(self.view_time()),
             window_s: self.controls.window.seconds(),
             max_points: PLOT_MAX_POINTS,

@@ -136,6 +136,10 @@ pub struct ControlRects {
     pub files_menu: Option<egui::Rect>,
     /// Web: the Files menu's "Scenario TOML" download entry, while the menu is open.
     pub download_scenario: Option<egui::Rect>,
+    /// Web: the Files menu's "Recording CSV" download entry, while the menu is open.
+    pub download_csv: Option<egui::Rect>,
+    /// Web: the Files menu's "Open recording CSV…" entry, while the menu is open.
+    pub upload_recording: Option<egui::Rect>,
 }
 
 /// A note shown in the status bar.
@@ -161,6 +165,9 @@ pub struct QuadsimApp {
     pub sim: Simulation,
     /// The comparison run, if enabled.
     pub ghost: Option<GhostRun>,
+    /// A recording opened from a CSV file (native) or uploaded (web), drawn as the comparison when
+    /// no comparison run is on: `(file name, recording)`.
+    pub loaded_recording: Option<(String, crate::telemetry::Recording)>,
     /// Run controls (play, speed, cursor, budget).
     pub controls: RunControls,
     /// The 3D camera.
@@ -196,6 +203,9 @@ pub struct QuadsimApp {
     /// Web: the scenario file the user is uploading, until it has been read.
     #[cfg(target_arch = "wasm32")]
     pending_upload: Option<crate::web::PendingUpload>,
+    /// Web: the recording CSV the user is uploading, until it has been read.
+    #[cfg(target_arch = "wasm32")]
+    pending_recording: Option<crate::web::PendingUpload>,
     /// Native: frames to run before exiting, and where to save a screenshot first.
     #[cfg(not(target_arch = "wasm32"))]
     pub auto_exit: Option<native::AutoExit>,
@@ -205,6 +215,30 @@ pub struct QuadsimApp {
 }
 
 impl QuadsimApp {
+    /// Shows a recording CSV (as `quadsim run --csv` or the Files menu writes it) as the
+    /// comparison, or reports why it cannot be read.
+    pub fn open_recording_text(&mut self, name: &str, text: &str) {
+        match crate::export::read_csv(text) {
+            Ok(rec) if rec.is_empty() => self.set_error(format!("{name}: no samples")),
+            Ok(rec) => {
+                let n = rec.len();
+                self.loaded_recording = Some((name.to_string(), rec));
+                self.set_info(format!(
+                    "{name}: {n} samples shown as the comparison (dashed)"
+                ));
+            }
+            Err(e) => self.set_error(format!("{name}: {e}")),
+        }
+    }
+
+    /// The recording drawn as the comparison: the comparison run's, else an opened recording.
+    pub fn comparison_recording(&self) -> Option<&crate::telemetry::Recording> {
+        match &self.ghost {
+            Some(g) => Some(g.sim.recording()),
+            None => self.loaded_recording.as_ref().map(|(_, r)| r),
+        }
+    }
+
     /// The app on `scenario` (falls back to the default scenario if it cannot start).
     pub fn new(scenario: Scenario, ui_state: UiState) -> Self {
         let (scenario, sim, notice) = match Simulation::new(&scenario) {
@@ -232,6 +266,7 @@ impl QuadsimApp {
             pending_reset: Vec::new(),
             sim,
             ghost: None,
+            loaded_recording: None,
             controls,
             camera: OrbitCamera::default(),
             show_help: false,
@@ -248,6 +283,8 @@ impl QuadsimApp {
             zoom_factor: 1.0,
             #[cfg(target_arch = "wasm32")]
             pending_upload: None,
+            #[cfg(target_arch = "wasm32")]
+            pending_recording: None,
             #[cfg(not(target_arch = "wasm32"))]
             auto_exit: None,
             #[cfg(not(target_arch = "wasm32"))]
@@ -509,7 +546,10 @@ impl QuadsimApp {
                 view_3d: rect(self.rects.view_3d),
                 files_menu: rect(self.rects.files_menu),
                 download_scenario: rect(self.rects.download_scenario),
+                download_csv: rect(self.rects.download_csv),
+                upload_recording: rect(self.rects.upload_recording),
             },
+            loaded_recording_samples: self.loaded_recording.as_ref().map_or(0, |(_, r)| r.len()),
             ..Default::default()
         };
         state.set_metrics(&self.sim.metrics(), self.sim.latest().position_error_norm());
@@ -532,8 +572,13 @@ impl QuadsimApp {
         self.frame += 1;
         self.zoom_factor = ui.ctx().zoom_factor();
         self.rects.download_scenario = None;
+        self.rects.download_csv = None;
+        self.rects.upload_recording = None;
         #[cfg(target_arch = "wasm32")]
-        self.poll_upload();
+        {
+            self.poll_upload();
+            self.poll_recording_upload();
+        }
         self.keyboard(ui.ctx());
         self.advance(ui.ctx());
         self.apply_draft();

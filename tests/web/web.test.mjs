@@ -231,6 +231,28 @@ test('Files > Scenario TOML downloads the running scenario', { timeout: LONG }, 
   });
 });
 
+test('Files > Recording CSV downloads, and the download uploads back as the comparison', { timeout: LONG }, async () => {
+  await withPage(`${server.url}?webgl`, async (page) => {
+    await waitForState(page, (s) => s.frame > 2 && s.t > 1.0);
+    await clickControl(page, 'files_menu');
+    const download = page.waitForEvent('download', { timeout: 30_000 });
+    await clickControl(page, 'download_csv');
+    const file = await download;
+    assert.match(file.suggestedFilename(), /\.csv$/);
+    const csvPath = await file.path();
+    const rows = fs.readFileSync(csvPath, 'utf8').trim().split('\n').length - 1;
+    assert.ok(rows > 10, `the CSV has ${rows} rows`);
+    await waitForState(page, (s) => s.controls.files_menu);
+    await clickControl(page, 'files_menu');
+    const chooser = page.waitForEvent('filechooser', { timeout: 30_000 });
+    await clickControl(page, 'upload_recording');
+    await (await chooser).setFiles(csvPath);
+    const s = await waitForState(page, (s) => s.loaded_recording_samples > 0, null, 60_000);
+    assert.equal(s.loaded_recording_samples, rows, 'every row of the CSV is shown');
+    assert.equal(s.error, null);
+  });
+});
+
 for (const [what, query] of [
   ['garbage', 's=%%%not-a-scenario'],
   ['an unknown version', 's=v9.AAAA'],

@@ -311,3 +311,32 @@ fn observers_converge_to_a_constant_disturbance_at_the_theorem_1_rate() {
         }
     }
 }
+
+/// The sparse gradients of both critic bases agree with central finite differences of the terms.
+#[test]
+fn critic_basis_gradients_match_finite_differences() {
+    use quadsim::control::basis::{ATTITUDE_BASIS, POSITION_BASIS, power_table};
+    let e = [0.3, -0.2, 0.15, -0.4, 0.25, 0.1];
+    let h = 1e-6;
+    for m in POSITION_BASIS.iter().chain(ATTITUDE_BASIS.iter()) {
+        let (gi, gj) = m.gradient_from_powers(&power_table(&e));
+        let mut numeric = [0.0; 6];
+        for (k, n) in numeric.iter_mut().enumerate() {
+            let (mut lo, mut hi) = (e, e);
+            lo[k] -= h;
+            hi[k] += h;
+            *n = (m.value(&hi) - m.value(&lo)) / (2.0 * h);
+        }
+        let mut analytic = [0.0; 6];
+        analytic[m.i as usize] += gi;
+        analytic[m.j as usize] += gj;
+        for k in 0..6 {
+            assert!(
+                (analytic[k] - numeric[k]).abs() < 1e-8,
+                "{m:?}: d/de{k} {} vs {}",
+                analytic[k],
+                numeric[k]
+            );
+        }
+    }
+}

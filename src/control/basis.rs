@@ -46,25 +46,8 @@ impl Monomial {
         }
     }
 
-    /// The non-zero entries of the term's gradient: `(i, d/de_i)` and `(j, d/de_j)` (the second
-    /// is `(j, 0)` for a single-variable term).
-    #[inline]
-    pub fn gradient(&self, e: &[f64; 6]) -> ((usize, f64), (usize, f64)) {
-        let (i, j) = (self.i as usize, self.j as usize);
-        let (xi, xj) = (e[i], e[j]);
-        if self.b == 0 {
-            ((i, self.a as f64 * pow(xi, self.a - 1)), (j, 0.0))
-        } else {
-            let pa = pow(xi, self.a);
-            let pb = pow(xj, self.b);
-            (
-                (i, self.a as f64 * pow(xi, self.a - 1) * pb),
-                (j, self.b as f64 * pa * pow(xj, self.b - 1)),
-            )
-        }
-    }
-
-    /// Like [`Monomial::gradient`], from a table `pw[i][k] = e_i^k` (k = 0..=4) computed once per
+    /// The non-zero entries of the term's gradient, `(d/de_i, d/de_j)` (the second is 0 for a
+    /// single-variable term), from a table `pw[i][k] = e_i^k` (k = 0..=4) computed once per
     /// evaluation for all terms.
     #[inline(always)]
     pub fn gradient_from_powers(&self, pw: &[[f64; 5]; 6]) -> (f64, f64) {

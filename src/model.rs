@@ -183,6 +183,22 @@ impl AttitudeTrig {
         }
     }
 
+    /// The sines and cosines of roll and pitch only (`sp = 0`, `cp = 1`): enough for eq. 3, eq. 85
+    /// and their derivatives, which do not depend on yaw.
+    #[inline]
+    pub fn roll_pitch(phi: f64, theta: f64) -> Self {
+        let (sf, cf) = phi.dsin_cos();
+        let (st, ct) = theta.dsin_cos();
+        Self {
+            sf,
+            cf,
+            st,
+            ct,
+            sp: 0.0,
+            cp: 1.0,
+        }
+    }
+
     /// The body z axis in the inertial frame: the third column of eq. 7.
     #[inline]
     pub fn body_z_world(&self) -> Vector3<f64> {
@@ -312,8 +328,28 @@ pub fn rigid_body_derivative(
     d_p: &Vector3<f64>,
     d_a: &Vector3<f64>,
 ) -> RigidBodyState {
-    let trig = AttitudeTrig::new(&x.attitude);
-    let force = resultant_force_world_trig(vehicle, &trig, wrench.thrust);
+    rigid_body_derivative_trig(
+        vehicle,
+        x,
+        &AttitudeTrig::new(&x.attitude),
+        wrench,
+        d_p,
+        d_a,
+    )
+}
+
+/// [`rigid_body_derivative`] with the sines and cosines of `x.attitude` already computed (the closed
+/// loop shares them with the controller).
+#[inline]
+pub fn rigid_body_derivative_trig(
+    vehicle: &Vehicle,
+    x: &RigidBodyState,
+    trig: &AttitudeTrig,
+    wrench: &Wrench,
+    d_p: &Vector3<f64>,
+    d_a: &Vector3<f64>,
+) -> RigidBodyState {
+    let force = resultant_force_world_trig(vehicle, trig, wrench.thrust);
     let accel = drag_acceleration(vehicle, &x.velocity) + (force + d_p) / vehicle.mass;
     let w = &x.body_rates;
     let inv_i = Vector3::new(

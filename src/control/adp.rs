@@ -11,7 +11,9 @@ use serde::{Deserialize, Deserializer, Serialize, Serializer};
 use super::attitude::{
     RollExtraction, desired_body_rates, resolve_attitude, steady_state_force, steady_state_torque,
 };
-use super::basis::{ATTITUDE_BASIS, POSITION_BASIS, weights_of_quadratic_form};
+use super::basis::{
+    ATTITUDE_BASIS, AttitudeBasis, POSITION_BASIS, PositionBasis, weights_of_quadratic_form,
+};
 use super::command_filter::CommandFilter;
 use super::critic::CriticSettings;
 use super::observer::DisturbanceObserver;
@@ -19,8 +21,7 @@ use super::probing::{ProbingConfig, ProbingSignal};
 use super::riccati::error_riccati;
 use super::{ControlInput, ControlOutput, Controller, ControllerState};
 use crate::model::{
-    AttitudeTrig, Vehicle, Wrench, drag_acceleration, gyroscopic_acceleration,
-    resultant_force_world_trig,
+    Vehicle, Wrench, drag_acceleration, gyroscopic_acceleration, resultant_force_world_trig,
 };
 use crate::telemetry::{ATTITUDE_BASIS_LEN, POSITION_BASIS_LEN};
 
@@ -522,7 +523,7 @@ impl Controller for AdpController {
         let f_e1 = [ev[0], ev[1], ev[2], drag_ev[0], drag_ev[1], drag_ev[2]];
         let force_d = steady_state_force(v, &r.velocity, &r.acceleration); // eq. 72
         let c1 = self.position_critic.evaluate_in(
-            &POSITION_BASIS,
+            &PositionBasis,
             &e1,
             &f_e1,
             w_c1,
@@ -540,8 +541,8 @@ impl Controller for AdpController {
         let force = force_d + force_e + force_r + Vector3::new(probe[0], probe[1], probe[2]); // eq. 77
 
         // --- Attitude resolution (Section 4.2) ---
-        let trig = AttitudeTrig::new(&x.attitude);
-        let resolved = resolve_attitude(v, &force, &trig, self.roll_extraction, self.max_tilt);
+        let trig = input.trig;
+        let resolved = resolve_attitude(v, &force, trig, self.roll_extraction, self.max_tilt);
         let roll_acc = self.filter.acceleration(
             xs[layout::ROLL_FILTER],
             xs[layout::ROLL_FILTER + 1],
@@ -579,7 +580,7 @@ impl Controller for AdpController {
             f_e2[k + 3] = gyro[k] + torque_d[k] / v.inertia[k] - rates_d_dot[k];
         }
         let c2 = self.attitude_critic.evaluate_in(
-            &ATTITUDE_BASIS,
+            &AttitudeBasis,
             &e2,
             &f_e2,
             w_c2,
@@ -605,7 +606,7 @@ impl Controller for AdpController {
 
         // --- Observers (eqs. 70, 83), driven by the applied force and torque ---
         if self.observers {
-            let applied_force = resultant_force_world_trig(v, &trig, out.actuation.wrench.thrust);
+            let applied_force = resultant_force_world_trig(v, trig, out.actuation.wrench.thrust);
             let z1_dot = self.position_observer.z_dot(
                 &z1,
                 &x.velocity,

@@ -44,10 +44,13 @@ pub fn resolve_attitude(
     let thrust = lift_z / (attitude.cf * attitude.ct);
     let (sp, cp) = (attitude.sp, attitude.cp);
     let denom = lift_z.max(0.05 * mg);
-    let pitch = ((force[0] * cp + force[1] * sp) / denom)
-        .datan()
-        .clamp(-max_tilt, max_tilt);
+    let pitch_tan = (force[0] * cp + force[1] * sp) / denom;
+    let pitch = pitch_tan.datan().clamp(-max_tilt, max_tilt);
     let c = match extraction {
+        // cos(atan(u)) = 1 / sqrt(1 + u^2) (unless the tilt limit clipped the pitch).
+        RollExtraction::DesiredPitch if pitch.abs() < max_tilt => {
+            1.0 / (1.0 + pitch_tan * pitch_tan).sqrt()
+        }
         RollExtraction::DesiredPitch => pitch.dcos(),
         RollExtraction::ActualPitch => attitude.ct,
     };
@@ -68,7 +71,8 @@ pub fn desired_body_rates(
     attitude_d_rate: &Vector3<f64>,
     attitude_d_accel: &Vector3<f64>,
 ) -> (Vector3<f64>, Vector3<f64>) {
-    let trig = AttitudeTrig::new(attitude_d);
+    // W^-1 and its derivative do not depend on yaw.
+    let trig = AttitudeTrig::roll_pitch(attitude_d[0], attitude_d[1]);
     let m = trig.body_rates_from_euler_rates();
     let m_dot = trig.body_rates_from_euler_rates_dot(attitude_d_rate);
     (

@@ -111,6 +111,121 @@ fn pow(x: f64, k: u8) -> f64 {
     }
 }
 
+/// A critic basis: its terms and the three products of its sparse gradient `nabla phi_c` (N×6, at
+/// most two non-zeros per row) that the critic needs.
+///
+/// `[Monomial; N]` implements it with loops over the terms; [`PositionBasis`] and
+/// [`AttitudeBasis`] implement it with the terms fixed at compile time, so that every index and
+/// power is a constant and the code is straight-line (the closed loop's hot path).
+pub trait Basis<const N: usize> {
+    /// The terms.
+    fn terms(&self) -> &[Monomial; N];
+    /// The non-zero entries `(d/de_i, d/de_j)` of every term's gradient at `e`.
+    fn gradients(&self, e: &[f64; 6]) -> [(f64, f64); N];
+    /// `nabla phi_c^T w` (a 6-vector) from the gradients.
+    fn gradient_transpose_times(&self, grads: &[(f64, f64); N], w: &[f64]) -> [f64; 6];
+    /// `nabla phi_c v` (an N-vector) from the gradients.
+    fn gradient_times(&self, grads: &[(f64, f64); N], v: &[f64; 6]) -> [f64; N];
+}
+
+impl<const N: usize> Basis<N> for [Monomial; N] {
+    fn terms(&self) -> &[Monomial; N] {
+        self
+    }
+    #[inline]
+    fn gradients(&self, e: &[f64; 6]) -> [(f64, f64); N] {
+        let pw = power_table(e);
+        let mut g = [(0.0, 0.0); N];
+        for (m, g) in self.iter().zip(g.iter_mut()) {
+            *g = m.gradient_from_powers(&pw);
+        }
+        g
+    }
+    #[inline]
+    fn gradient_transpose_times(&self, grads: &[(f64, f64); N], w: &[f64]) -> [f64; 6] {
+        let mut out = [0.0; 6];
+        for ((m, g), wk) in self.iter().zip(grads).zip(w) {
+            out[m.i as usize] += wk * g.0;
+            if m.b != 0 {
+                out[m.j as usize] += wk * g.1;
+            }
+        }
+        out
+    }
+    #[inline]
+    fn gradient_times(&self, grads: &[(f64, f64); N], v: &[f64; 6]) -> [f64; N] {
+        let mut out = [0.0; N];
+        for ((m, g), o) in self.iter().zip(grads).zip(out.iter_mut()) {
+            *o = g.0 * v[m.i as usize];
+            if m.b != 0 {
+                *o += g.1 * v[m.j as usize];
+            }
+        }
+        out
+    }
+}
+
+/// Implements [`Basis`] for a unit struct over a `const` term list, unrolled term by term (the
+/// list of indices `0..N` is spelled out because `macro_rules!` cannot count).
+macro_rules! static_basis {
+    ($ty:ident, $terms:ident, $n:expr, [$($k:literal)*]) => {
+        impl Basis<$n> for $ty {
+            fn terms(&self) -> &[Monomial; $n] {
+                &$terms
+            }
+            #[inline(always)]
+            fn gradients(&self, e: &[f64; 6]) -> [(f64, f64); $n] {
+                let pw = power_table(e);
+                [$({
+                    const M: Monomial = $terms[$k];
+                    M.gradient_from_powers(&pw)
+                }),*]
+            }
+            #[inline(always)]
+            fn gradient_transpose_times(&self, grads: &[(f64, f64); $n], w: &[f64]) -> [f64; 6] {
+                // One weight per term (a single bounds check for all of them).
+                let w = &w[..$n];
+                let mut out = [0.0; 6];
+                $({
+                    const M: Monomial = $terms[$k];
+                    out[M.i as usize] += w[$k] * grads[$k].0;
+                    if M.b != 0 {
+                        out[M.j as usize] += w[$k] * grads[$k].1;
+                    }
+                })*
+                out
+            }
+            #[inline(always)]
+            fn gradient_times(&self, grads: &[(f64, f64); $n], v: &[f64; 6]) -> [f64; $n] {
+                [$({
+                    const M: Monomial = $terms[$k];
+                    if M.b == 0 {
+                        grads[$k].0 * v[M.i as usize]
+                    } else {
+                        grads[$k].0 * v[M.i as usize] + grads[$k].1 * v[M.j as usize]
+                    }
+                }),*]
+            }
+        }
+    };
+}
+
+/// [`POSITION_BASIS`] as a compile-time [`Basis`].
+#[derive(Clone, Copy, Debug, Default)]
+pub struct PositionBasis;
+
+/// [`ATTITUDE_BASIS`] as a compile-time [`Basis`].
+#[derive(Clone, Copy, Debug, Default)]
+pub struct AttitudeBasis;
+
+static_basis!(PositionBasis, POSITION_BASIS, 9, [0 1 2 3 4 5 6 7 8]);
+static_basis!(
+    AttitudeBasis,
+    ATTITUDE_BASIS,
+    33,
+    [0 1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23 24 25 26 27 28 29 30 31 32]
+);
+
 /// Names of the position error components e_1 (eq. 73).
 pub const POSITION_ERROR_NAMES: [&str; 6] = ["ex", "ey", "ez", "evx", "evy", "evz"];
 /// Names of the attitude error components e_2 (eq. 87).

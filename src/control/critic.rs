@@ -4,7 +4,7 @@
 //! Both subsystems have the input matrix `g = [0_3; G]` with `G` diagonal (`G = I/m` for position,
 //! `G = I^-1` for attitude), so `g^T v = G v[3..6]` and `Xi = g R^-1 g^T` only touches the rate rows.
 
-use super::basis::{Monomial, power_table};
+use super::basis::{Basis, Monomial};
 
 /// Settings of one critic.
 #[derive(Clone, Debug, PartialEq)]
@@ -45,18 +45,11 @@ impl<const N: usize> CriticSettings<N> {
         self.value_gradient_in(&self.basis, e, w)
     }
 
-    /// [`CriticSettings::value_gradient`] over a given basis: called with the `const` basis, the
-    /// loop unrolls with every index and power known at compile time.
+    /// [`CriticSettings::value_gradient`] over a given basis: called with a compile-time basis
+    /// ([`super::basis::PositionBasis`], [`super::basis::AttitudeBasis`]) the code is straight-line.
     #[inline(always)]
-    pub fn value_gradient_in(&self, basis: &[Monomial; N], e: &[f64; 6], w: &[f64]) -> [f64; 6] {
-        let pw = power_table(e);
-        let mut grad = [0.0; 6];
-        for (m, wk) in basis.iter().zip(w) {
-            let (gi, gj) = m.gradient_from_powers(&pw);
-            grad[m.i as usize] += wk * gi;
-            grad[m.j as usize] += wk * gj;
-        }
-        grad
+    pub fn value_gradient_in(&self, basis: &impl Basis<N>, e: &[f64; 6], w: &[f64]) -> [f64; 6] {
+        basis.gradient_transpose_times(&basis.gradients(e), w)
     }
 
     /// The approximate value function V_hat = W^T phi_c(e) (eq. 41).
@@ -76,7 +69,7 @@ impl<const N: usize> CriticSettings<N> {
 
     /// [`CriticSettings::feedback_input`] over a given basis.
     #[inline(always)]
-    pub fn feedback_input_in(&self, basis: &[Monomial; N], e: &[f64; 6], w: &[f64]) -> [f64; 3] {
+    pub fn feedback_input_in(&self, basis: &impl Basis<N>, e: &[f64; 6], w: &[f64]) -> [f64; 3] {
         let grad = self.value_gradient_in(basis, e, w);
         let mut u = [0.0; 3];
         for k in 0..3 {
@@ -125,7 +118,7 @@ impl<const N: usize> CriticSettings<N> {
     #[inline(always)]
     pub fn evaluate_in(
         &self,
-        basis: &[Monomial; N],
+        basis: &impl Basis<N>,
         e: &[f64; 6],
         f_e: &[f64; 6],
         w: &[f64],
@@ -141,14 +134,8 @@ impl<const N: usize> CriticSettings<N> {
                 pi: false,
             };
         }
-        let pw = power_table(e);
-        let mut grads = [(0.0f64, 0.0f64); N];
-        let mut value_grad = [0.0; 6];
-        for ((m, g), wk) in basis.iter().zip(grads.iter_mut()).zip(w) {
-            *g = m.gradient_from_powers(&pw);
-            value_grad[m.i as usize] += wk * g.0;
-            value_grad[m.j as usize] += wk * g.1;
-        }
+        let grads = basis.gradients(e);
+        let value_grad = basis.gradient_transpose_times(&grads, w);
         // Eq. 42: U_E = -1/2 R^-1 g^T nabla V.
         let mut u = [0.0; 3];
         for k in 0..3 {
@@ -179,30 +166,30 @@ impl<const N: usize> CriticSettings<N> {
         }
         let pi = lyapunov_rate + self.alpha_3 * gt_grad_j_sq >= 0.0;
 
-        // sigma and W^T sigma in one sparse pass.
-        let mut sigma = [0.0; N];
+        // sigma = nabla phi_c (f_e + g U_E), W^T sigma and |sigma|^2.
+        let sigma = basis.gradient_times(&grads, &e_dot);
         let mut w_sigma = 0.0;
         let mut sigma_sq = 0.0;
-        for (((m, g), s), wk) in basis.iter().zip(&grads).zip(sigma.iter_mut()).zip(w) {
-            *s = g.0 * e_dot[m.i as usize] + g.1 * e_dot[m.j as usize];
-            w_sigma += wk * *s;
-            sigma_sq += *s * *s;
+        for (s, wk) in sigma.iter().zip(w) {
+            w_sigma += wk * s;
+            sigma_sq += s * s;
         }
         let hjb_residual = state_cost + w_sigma + input_cost;
 
         if learn {
             let norm = sigma_sq + 1.0;
             let gain = self.alpha_1 * hjb_residual / (norm * norm);
-            let stab = if pi { 0.5 * self.alpha_2 } else { 0.0 };
-            for ((((m, g), s), wk), d) in basis
-                .iter()
-                .zip(&grads)
-                .zip(&sigma)
-                .zip(w)
-                .zip(w_dot.iter_mut())
-            {
-                let mut v = -gain * s
-                    + stab * (g.0 * xi_grad_j[m.i as usize] + g.1 * xi_grad_j[m.j as usize]);
+            // nabla phi_c Xi nabla J, needed only while the switch is on.
+            let stab = if pi {
+                Some((0.5 * self.alpha_2, basis.gradient_times(&grads, &xi_grad_j)))
+            } else {
+                None
+            };
+            for (k, ((s, wk), d)) in sigma.iter().zip(w).zip(w_dot.iter_mut()).enumerate() {
+                let mut v = -gain * s;
+                if let Some((a, phi_xi)) = &stab {
+                    v += a * phi_xi[k];
+                }
                 if self
                     .weight_floor
                     .is_some_and(|floor| *wk <= floor && v < 0.0)

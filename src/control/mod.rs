@@ -12,7 +12,7 @@ pub mod riccati;
 
 use nalgebra::{SVector, Vector3, Vector4};
 
-use crate::model::{RigidBodyState, Vehicle, Wrench, saturate_pwm};
+use crate::model::{AttitudeTrig, RigidBodyState, Vehicle, Wrench, saturate_pwm};
 use crate::reference::ReferenceSample;
 use crate::telemetry::{ATTITUDE_BASIS_LEN, POSITION_BASIS_LEN};
 
@@ -62,6 +62,8 @@ pub struct ControlInput<'a> {
     pub t: f64,
     /// Measured rigid-body state.
     pub state: &'a RigidBodyState,
+    /// Sines and cosines of `state.attitude` (computed once per instant, shared with the plant).
+    pub trig: &'a AttitudeTrig,
     /// Desired trajectory and its derivatives.
     pub reference: &'a ReferenceSample,
     /// The motors.

@@ -5,6 +5,8 @@
 //! `[w_min, w_max]` (stratified, so that every channel has a slow and a fast component), uniform phases,
 //! all from a seeded generator, under an optional exponential decay `exp(-t / decay_time)`.
 
+use std::cell::RefCell;
+
 use crate::math::DetMath;
 use serde::{Deserialize, Serialize};
 
@@ -79,13 +81,55 @@ struct Sinusoid {
     phase: f64,
 }
 
-/// The realised probing signal.
+/// Length of a phasor block, s (2^-10, exact in binary).
+const BLOCK: f64 = 1.0 / 1024.0;
+/// Blocks from one exactly evaluated anchor to the next.
+const BLOCKS_PER_ANCHOR: i64 = 1024;
+/// Largest `omega * BLOCK` the in-block polynomials cover to full precision (their truncation
+/// error is below 1e-20 there); faster sinusoids are evaluated directly.
+const MAX_BLOCK_ANGLE: f64 = 0.0625;
+
+/// The phasors `exp(i (omega b BLOCK + phase))` of every sinusoid at the start of block `b`.
 #[derive(Clone, Debug, PartialEq)]
+struct PhasorBlock {
+    block: i64,
+    sin: [f64; 6 * MAX_SINUSOIDS],
+    cos: [f64; 6 * MAX_SINUSOIDS],
+}
+
+/// The realised probing signal.
+///
+/// Evaluating `sum a sin(omega t + phase)` directly costs a libm sine (with its argument reduction)
+/// per sinusoid per instant, which dominated the learning run. Instead time is cut into blocks of
+/// `BLOCK` seconds: the phasor at a block start is the exactly evaluated phasor of the anchor
+/// (every `BLOCKS_PER_ANCHOR` blocks) rotated block by block, and within a block the offset's sine
+/// and cosine are short Taylor polynomials. Every value is a function of `t` alone (the rotation
+/// always starts from the anchor and proceeds in the same order, whatever was asked before), so the
+/// results are deterministic; they agree with the direct formula to about 1e-13 of the amplitude.
+#[derive(Clone, Debug)]
 pub struct ProbingSignal {
     channels: [[Sinusoid; MAX_SINUSOIDS]; 6],
     count: usize,
     decay_time: f64,
     duration: f64,
+    /// Flattened, channel-major: sinusoid `k` of channel `c` at `c * count + k`.
+    amplitude: [f64; 6 * MAX_SINUSOIDS],
+    omega: [f64; 6 * MAX_SINUSOIDS],
+    /// `cos(omega BLOCK)`, `sin(omega BLOCK)`: one block's rotation.
+    step_cos: [f64; 6 * MAX_SINUSOIDS],
+    step_sin: [f64; 6 * MAX_SINUSOIDS],
+    /// Whether every sinusoid is slow enough for the block polynomials.
+    blocks_exact: bool,
+    cache: RefCell<PhasorBlock>,
+}
+
+impl PartialEq for ProbingSignal {
+    fn eq(&self, other: &Self) -> bool {
+        self.channels == other.channels
+            && self.count == other.count
+            && self.decay_time == other.decay_time
+            && self.duration == other.duration
+    }
 }
 
 impl ProbingSignal {
@@ -113,11 +157,36 @@ impl ProbingSignal {
                 s.phase = std::f64::consts::TAU * rng.next_f64();
             }
         }
+        let mut amplitude = [0.0; 6 * MAX_SINUSOIDS];
+        let mut omega = [0.0; 6 * MAX_SINUSOIDS];
+        let mut step_cos = [1.0; 6 * MAX_SINUSOIDS];
+        let mut step_sin = [0.0; 6 * MAX_SINUSOIDS];
+        for (c, channel) in channels.iter().enumerate() {
+            for (k, s) in channel[..count].iter().enumerate() {
+                let i = c * count + k;
+                amplitude[i] = s.amplitude;
+                omega[i] = s.omega;
+                (step_sin[i], step_cos[i]) = (s.omega * BLOCK).dsin_cos();
+            }
+        }
+        let blocks_exact = omega[..6 * count]
+            .iter()
+            .all(|w| (w * BLOCK).abs() <= MAX_BLOCK_ANGLE);
         Self {
             channels,
             count,
             decay_time: cfg.decay_time,
             duration: cfg.duration,
+            amplitude,
+            omega,
+            step_cos,
+            step_sin,
+            blocks_exact,
+            cache: RefCell::new(PhasorBlock {
+                block: i64::MIN,
+                sin: [0.0; 6 * MAX_SINUSOIDS],
+                cos: [0.0; 6 * MAX_SINUSOIDS],
+            }),
         }
     }
 
@@ -137,6 +206,45 @@ impl ProbingSignal {
         } else {
             1.0
         };
+        let block = (t / BLOCK).floor();
+        // Blocks index times up to about 2^53 ms: beyond that (or for non-finite t) evaluate directly.
+        if !self.blocks_exact || !block.is_finite() || block.abs() >= 1e15 {
+            return self.at_direct(t, envelope);
+        }
+        let block = block as i64;
+        // Exact: t and the block start are within a factor 2 of each other (or the block is 0).
+        let offset = t - block as f64 * BLOCK;
+        let mut cache = self.cache.borrow_mut();
+        self.advance_to(&mut cache, block);
+        let n = 6 * self.count;
+        let mut terms = [0.0; 6 * MAX_SINUSOIDS];
+        for i in 0..n {
+            let x = self.omega[i] * offset;
+            let x2 = x * x;
+            // sin x and cos x for |x| <= MAX_BLOCK_ANGLE (next terms below 1e-20).
+            let sin_x = x
+                * (1.0
+                    + x2 * (-1.0 / 6.0
+                        + x2 * (1.0 / 120.0 + x2 * (-1.0 / 5040.0 + x2 / 362_880.0))));
+            let cos_x = 1.0
+                + x2 * (-0.5
+                    + x2 * (1.0 / 24.0
+                        + x2 * (-1.0 / 720.0 + x2 * (1.0 / 40_320.0 - x2 / 3_628_800.0))));
+            // Im(exp(i theta_b) exp(i x)).
+            terms[i] = self.amplitude[i] * (cache.sin[i] * cos_x + cache.cos[i] * sin_x);
+        }
+        for (c, o) in out.iter_mut().enumerate() {
+            *o = envelope
+                * terms[c * self.count..(c + 1) * self.count]
+                    .iter()
+                    .sum::<f64>();
+        }
+        out
+    }
+
+    /// The direct formula `envelope * sum a sin(omega t + phase)`.
+    fn at_direct(&self, t: f64, envelope: f64) -> [f64; 6] {
+        let mut out = [0.0; 6];
         for (o, channel) in out.iter_mut().zip(&self.channels) {
             let mut v = 0.0;
             for s in &channel[..self.count] {
@@ -145,5 +253,98 @@ impl ProbingSignal {
             *o = envelope * v;
         }
         out
+    }
+
+    /// Brings the cached phasors to the start of `block`: from the cache if it lies earlier in the
+    /// same anchor interval, otherwise from the anchor's exact values, one block rotation at a time.
+    fn advance_to(&self, cache: &mut PhasorBlock, block: i64) {
+        if cache.block == block {
+            return;
+        }
+        let anchor = block - block.rem_euclid(BLOCKS_PER_ANCHOR);
+        if !(anchor..block).contains(&cache.block) {
+            let t_anchor = anchor as f64 * BLOCK;
+            for (c, channel) in self.channels.iter().enumerate() {
+                for (k, s) in channel[..self.count].iter().enumerate() {
+                    let i = c * self.count + k;
+                    (cache.sin[i], cache.cos[i]) = (s.omega * t_anchor + s.phase).dsin_cos();
+                }
+            }
+            cache.block = anchor;
+        }
+        let n = 6 * self.count;
+        while cache.block < block {
+            for i in 0..n {
+                let (s, c) = (cache.sin[i], cache.cos[i]);
+                cache.sin[i] = s * self.step_cos[i] + c * self.step_sin[i];
+                cache.cos[i] = c * self.step_cos[i] - s * self.step_sin[i];
+            }
+            cache.block += 1;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn signal(max_frequency: f64) -> ProbingSignal {
+        let cfg = ProbingConfig {
+            sinusoids: 4,
+            max_frequency,
+            ..ProbingConfig::default()
+        };
+        ProbingSignal::new(&cfg, 7)
+    }
+
+    #[test]
+    fn block_evaluation_matches_the_direct_formula() {
+        let p = signal(10.0);
+        assert!(p.blocks_exact);
+        let mut worst: f64 = 0.0;
+        // Forward in RK4-like steps, then a jump back and forth across anchors.
+        let times = (0..20_000).map(|k| k as f64 * 0.0005).chain([
+            599.9993,
+            3.25,
+            1.0 + 1e-12,
+            0.0,
+            123.456789,
+            1.0,
+        ]);
+        for t in times {
+            let fast = p.at(t);
+            let direct = p.at_direct(t, 1.0);
+            for (a, b) in fast.iter().zip(&direct) {
+                worst = worst.max((a - b).abs());
+            }
+        }
+        // Amplitudes are O(1) N and O(0.05) N·m.
+        assert!(worst < 1e-11, "largest deviation {worst:e}");
+    }
+
+    #[test]
+    fn values_depend_on_time_alone() {
+        let a = signal(10.0);
+        let b = signal(10.0);
+        // `a` walks up to the time, `b` jumps straight there and back.
+        for k in 0..3000 {
+            a.at(k as f64 * 0.001);
+        }
+        b.at(500.0);
+        for t in [2.9995, 3.0, 2.0, 0.5] {
+            let (va, vb) = (a.at(t), b.at(t));
+            for (x, y) in va.iter().zip(&vb) {
+                assert_eq!(x.to_bits(), y.to_bits(), "t = {t}");
+            }
+        }
+    }
+
+    #[test]
+    fn fast_sinusoids_fall_back_to_the_direct_formula() {
+        let p = signal(500.0);
+        assert!(!p.blocks_exact);
+        for t in [0.0, 0.0123, 7.5] {
+            assert_eq!(p.at(t), p.at_direct(t, 1.0));
+        }
     }
 }

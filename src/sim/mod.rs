@@ -11,7 +11,9 @@ use nalgebra::{Vector3, Vector4};
 use crate::control::adp::{AdpController, CriticWeights, position_riccati_weights};
 use crate::control::{Actuator, ControlInput, ControlOutput, Controller, ControllerState};
 use crate::disturbance::{Disturbance, DisturbanceSpec};
-use crate::model::{RigidBodyState, Vehicle, resultant_force_world, rigid_body_derivative};
+use crate::model::{
+    AttitudeTrig, RigidBodyState, Vehicle, resultant_force_world, rigid_body_derivative_trig,
+};
 use crate::reference::{Reference, ReferenceSample, ReferenceSpec};
 use crate::scenario::{Scenario, ScenarioError};
 use crate::telemetry::{Recording, Sample};
@@ -342,11 +344,13 @@ impl Simulation {
             vehicle: &self.vehicle,
             motor_pwm: self.vehicle.motor_bandwidth.map(|_| x.motors),
         };
+        let trig = AttitudeTrig::new(&x.body.attitude);
         match held {
             None => {
                 let input = ControlInput {
                     t,
                     state: &x.body,
+                    trig: &trig,
                     reference: &r,
                     actuator,
                     telemetry,
@@ -359,9 +363,10 @@ impl Simulation {
                 self.out.actuation = actuator.apply(pwm);
             }
         }
-        let body_dot = rigid_body_derivative(
+        let body_dot = rigid_body_derivative_trig(
             &self.vehicle,
             &x.body,
+            &trig,
             &self.out.actuation.wrench,
             &d_p,
             &d_a,

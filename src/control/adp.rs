@@ -489,9 +489,21 @@ impl Controller for AdpController {
     }
 
     fn state_is_bounded(&self, state: &ControllerState, limit: f64) -> bool {
+        // Branch-free (it vectorises); NaN compares false.
         state.as_slice()[..layout::END]
             .iter()
-            .all(|v| v.abs() < limit)
+            .fold(true, |ok, v| ok & (v.abs() < limit))
+    }
+
+    fn active_state_len(&self) -> usize {
+        // The layout puts the observers and filters first, then W_c1, then W_c2.
+        if self.learn_attitude {
+            layout::END
+        } else if self.learn_position {
+            layout::W_C2
+        } else {
+            layout::W_C1
+        }
     }
 
     fn initial_state(&self) -> ControllerState {

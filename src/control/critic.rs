@@ -179,24 +179,14 @@ impl<const N: usize> CriticSettings<N> {
         if learn {
             let norm = sigma_sq + 1.0;
             let gain = self.alpha_1 * hjb_residual / (norm * norm);
-            // nabla phi_c Xi nabla J, needed only while the switch is on.
-            let stab = if pi {
-                Some((0.5 * self.alpha_2, basis.gradient_times(&grads, &xi_grad_j)))
-            } else {
-                None
-            };
-            for (k, ((s, wk), d)) in sigma.iter().zip(w).zip(w_dot.iter_mut()).enumerate() {
-                let mut v = -gain * s;
-                if let Some((a, phi_xi)) = &stab {
-                    v += a * phi_xi[k];
-                }
-                if self
-                    .weight_floor
-                    .is_some_and(|floor| *wk <= floor && v < 0.0)
-                {
-                    v = 0.0;
-                }
-                *d = v;
+            // The stabilising term alpha_2 / 2 Pi nabla phi_c Xi nabla J.
+            let stab = if pi { 0.5 * self.alpha_2 } else { 0.0 };
+            let phi_xi = basis.gradient_times(&grads, &xi_grad_j);
+            let floor = self.weight_floor.unwrap_or(f64::NEG_INFINITY);
+            for (((s, p), wk), d) in sigma.iter().zip(&phi_xi).zip(w).zip(w_dot.iter_mut()) {
+                let v = -gain * s + stab * p;
+                // The projection: a weight at the floor may not decrease further.
+                *d = if *wk <= floor && v < 0.0 { 0.0 } else { v };
             }
         } else {
             w_dot.iter_mut().for_each(|d| *d = 0.0);

@@ -125,9 +125,15 @@ pub trait Controller {
     /// Evaluates the controller at one instant: the PWM command, what the motors make of it, the
     /// controller state's derivative and the telemetry.
     fn evaluate(&self, input: &ControlInput<'_>, state: &ControllerState, out: &mut ControlOutput);
-    /// Whether the controller state holds values that must stay bounded (checked by the simulation).
+    /// Whether the controller state holds values that must stay bounded (checked by the simulation;
+    /// a non-finite value is not bounded).
     fn state_is_bounded(&self, state: &ControllerState, limit: f64) -> bool {
-        state.iter().all(|v| v.abs() < limit)
+        state.as_slice().iter().all(|v| v.abs() < limit)
+    }
+    /// How many leading entries of the state can change (the rest have zero derivative, so the
+    /// integrator skips them): frozen critic weights, say. The whole state by default.
+    fn active_state_len(&self) -> usize {
+        CONTROLLER_STATE_DIM
     }
 }
 

@@ -12,7 +12,7 @@ use crate::control::adp::{AdpController, CriticWeights, position_riccati_weights
 use crate::control::{Actuator, ControlInput, ControlOutput, Controller, ControllerState};
 use crate::disturbance::{Disturbance, DisturbanceSpec};
 use crate::model::{
-    AttitudeTrig, RigidBodyState, Vehicle, resultant_force_world, rigid_body_derivative_trig,
+    AttitudeTrig, RigidBodyState, Vehicle, resultant_force_world_trig, rigid_body_derivative_trig,
 };
 use crate::reference::{Reference, ReferenceSample, ReferenceSpec};
 use crate::scenario::{Scenario, ScenarioError};
@@ -94,6 +94,8 @@ pub struct Simulation {
     ctrl: ControllerState,
     t: f64,
     steps: u64,
+    /// Time and step count when dt last changed: `t = epoch.0 + (steps - epoch.1) dt`.
+    epoch: (f64, u64),
     dt: f64,
     record_every: u64,
     hold_every: Option<u64>,
@@ -105,6 +107,8 @@ pub struct Simulation {
     memo: ExogenousMemo,
     failure: Option<SimError>,
     out: ControlOutput,
+    /// Sines and cosines of the attitude of the last evaluation.
+    last_trig: AttitudeTrig,
 }
 
 impl Simulation {
@@ -164,6 +168,7 @@ impl Simulation {
             ctrl,
             t: 0.0,
             steps: 0,
+            epoch: (0.0, 0),
             dt,
             record_every,
             hold_every,
@@ -181,6 +186,7 @@ impl Simulation {
             memo: ExogenousMemo::default(),
             failure: None,
             out: ControlOutput::default(),
+            last_trig: AttitudeTrig::new(&plant.body.attitude),
         };
         // With the motor lag the motors start at the first command, clamped.
         if scenario.vehicle.motor_bandwidth.is_some() {
@@ -294,6 +300,10 @@ impl Simulation {
         self.vehicle = scenario.vehicle.clone();
         self.reference = scenario.reference.clone();
         self.disturbance = scenario.disturbance.clone();
+        if scenario.integrator.dt != self.dt {
+            // Time goes on from now with the new step.
+            self.epoch = (self.t, self.steps);
+        }
         self.dt = scenario.integrator.dt;
         self.record_every = ((1.0 / (scenario.run.record_rate * self.dt)).round() as u64).max(1);
         if pending.is_empty() {
@@ -345,6 +355,7 @@ impl Simulation {
             motor_pwm: self.vehicle.motor_bandwidth.map(|_| x.motors),
         };
         let trig = AttitudeTrig::new(&x.body.attitude);
+        self.last_trig = trig;
         match held {
             None => {
                 let input = ControlInput {
@@ -389,49 +400,51 @@ impl Simulation {
         )
     }
 
-    fn sample_now(
-        &self,
+    /// Writes the sample of this instant into `self.latest` (in place: a sample is about 1 kB). With
+    /// `controller_fresh` false (a held sampled controller between samples) the controller's errors,
+    /// estimates and references keep the values of its last sample.
+    fn write_latest(
+        &mut self,
         x: &PlantState,
         d_p: &Vector3<f64>,
         d_a: &Vector3<f64>,
         r: &ReferenceSample,
-    ) -> Sample {
+        trig: &AttitudeTrig,
+        controller_fresh: bool,
+    ) {
         let o = &self.out;
         let tel = &o.telemetry;
         let b = &x.body;
-        Sample {
-            t: self.t,
-            position: b.position.into(),
-            velocity: b.velocity.into(),
-            attitude: b.attitude.into(),
-            body_rates: b.body_rates.into(),
-            position_ref: r.position.into(),
-            velocity_ref: r.velocity.into(),
-            attitude_ref: tel.attitude_ref.into(),
-            body_rates_ref: tel.body_rates_ref.into(),
-            e1: tel.e1,
-            e2: tel.e2,
-            d_p: (*d_p).into(),
-            d_p_hat: tel.d_p_hat.into(),
-            d_a: (*d_a).into(),
-            d_a_hat: tel.d_a_hat.into(),
-            w_c1: tel.w_c1,
-            w_c2: tel.w_c2,
-            pwm_cmd: o.pwm_cmd.into(),
-            pwm: o.actuation.pwm.into(),
-            thrust: o.actuation.wrench.thrust,
-            torque: o.actuation.wrench.torque.into(),
-            force_world: resultant_force_world(
-                &self.vehicle,
-                &b.attitude,
-                o.actuation.wrench.thrust,
-            )
-            .into(),
-            hjb_residual: tel.hjb_residual,
-            pi_flag: tel.pi_flag,
-            saturated: o.actuation.saturated,
-            probing: tel.probing,
+        let s = &mut self.latest;
+        s.t = self.t;
+        s.position = b.position.into();
+        s.velocity = b.velocity.into();
+        s.attitude = b.attitude.into();
+        s.body_rates = b.body_rates.into();
+        s.position_ref = r.position.into();
+        s.velocity_ref = r.velocity.into();
+        if controller_fresh {
+            s.attitude_ref = tel.attitude_ref.into();
+            s.body_rates_ref = tel.body_rates_ref.into();
+            s.e1 = tel.e1;
+            s.e2 = tel.e2;
+            s.d_p_hat = tel.d_p_hat.into();
+            s.d_a_hat = tel.d_a_hat.into();
         }
+        s.d_p = (*d_p).into();
+        s.d_a = (*d_a).into();
+        s.w_c1 = tel.w_c1;
+        s.w_c2 = tel.w_c2;
+        s.pwm_cmd = o.pwm_cmd.into();
+        s.pwm = o.actuation.pwm.into();
+        s.thrust = o.actuation.wrench.thrust;
+        s.torque = o.actuation.wrench.torque.into();
+        s.force_world =
+            resultant_force_world_trig(&self.vehicle, trig, o.actuation.wrench.thrust).into();
+        s.hjb_residual = tel.hjb_residual;
+        s.pi_flag = tel.pi_flag;
+        s.saturated = o.actuation.saturated;
+        s.probing = tel.probing;
     }
 
     /// Advances one step of `dt`. After a limit is broken every call returns that error.
@@ -464,45 +477,54 @@ impl Simulation {
         // which needs them anyway).
         let record = self.steps.is_multiple_of(self.record_every);
         let (k1, d_p, d_a, r) = self.evaluate_at(t, &x, &xc, held.as_ref(), true, record);
-        let c1 = self.out.state_dot;
-        if sampled != Some(false) || held.is_none() {
-            self.latest = self.sample_now(&x, &d_p, &d_a, &r);
-        } else {
-            // Between samples the controller telemetry is that of the last sample; refresh the plant part.
-            let keep = self.latest;
-            self.latest = self.sample_now(&x, &d_p, &d_a, &r);
-            self.latest.d_p_hat = keep.d_p_hat;
-            self.latest.d_a_hat = keep.d_a_hat;
-            self.latest.e1 = keep.e1;
-            self.latest.e2 = keep.e2;
-            self.latest.attitude_ref = keep.attitude_ref;
-            self.latest.body_rates_ref = keep.body_rates_ref;
-        }
+        let trig = self.last_trig;
+        self.write_latest(
+            &x,
+            &d_p,
+            &d_a,
+            &r,
+            &trig,
+            sampled != Some(false) || held.is_none(),
+        );
         self.metrics.add(&self.latest, record);
         if record {
             self.recording.samples.push(self.latest);
         }
 
+        // The controller state's RK4 runs over its active prefix only (frozen weights stay put):
+        // `stage` holds xc with the prefix replaced by each stage's value.
+        let n = self
+            .controller
+            .active_state_len()
+            .min(crate::control::CONTROLLER_STATE_DIM);
+        let integrate_ctrl = held.is_none();
+        let mut stage = xc;
+        let mut kc = [[0.0; crate::control::CONTROLLER_STATE_DIM]; 4];
+        let stage_from = |stage: &mut ControllerState, k: &[f64], scale: f64| {
+            if integrate_ctrl {
+                let (s, x0) = (stage.as_mut_slice(), xc.as_slice());
+                for i in 0..n {
+                    s[i] = x0[i] + k[i] * scale;
+                }
+            }
+        };
+        kc[0][..n].copy_from_slice(&self.out.state_dot.as_slice()[..n]);
+
         let x2 = x.add_scaled(0.5 * h, &k1);
-        let xc2 = if held.is_some() {
-            xc
-        } else {
-            xc + c1 * (0.5 * h)
-        };
-        let (k2, ..) = self.evaluate_at(t + 0.5 * h, &x2, &xc2, held.as_ref(), false, false);
-        let c2 = self.out.state_dot;
+        stage_from(&mut stage, &kc[0], 0.5 * h);
+        let (k2, ..) = self.evaluate_at(t + 0.5 * h, &x2, &stage, held.as_ref(), false, false);
+        kc[1][..n].copy_from_slice(&self.out.state_dot.as_slice()[..n]);
         let x3 = x.add_scaled(0.5 * h, &k2);
-        let xc3 = if held.is_some() {
-            xc
-        } else {
-            xc + c2 * (0.5 * h)
-        };
-        let (k3, ..) = self.evaluate_at(t + 0.5 * h, &x3, &xc3, held.as_ref(), false, false);
-        let c3 = self.out.state_dot;
+        stage_from(&mut stage, &kc[1], 0.5 * h);
+        let (k3, ..) = self.evaluate_at(t + 0.5 * h, &x3, &stage, held.as_ref(), false, false);
+        kc[2][..n].copy_from_slice(&self.out.state_dot.as_slice()[..n]);
         let x4 = x.add_scaled(h, &k3);
-        let xc4 = if held.is_some() { xc } else { xc + c3 * h };
-        let (k4, ..) = self.evaluate_at(t + h, &x4, &xc4, held.as_ref(), false, false);
-        let c4 = self.out.state_dot;
+        stage_from(&mut stage, &kc[2], h);
+        // The end of the step at exactly the time the next step starts from, so that the memos of the
+        // time-only signals (reference, disturbance, probing) serve both.
+        let t_next = self.epoch.0 + (self.steps + 1 - self.epoch.1) as f64 * h;
+        let (k4, ..) = self.evaluate_at(t_next, &x4, &stage, held.as_ref(), false, false);
+        kc[3][..n].copy_from_slice(&self.out.state_dot.as_slice()[..n]);
 
         let sixth = h / 6.0;
         let mut next = x.add_scaled(sixth, &k1);
@@ -512,10 +534,17 @@ impl Simulation {
         self.plant = next;
         self.ctrl = match ctrl_next {
             Some(c) => c,
-            None => xc + (c1 + (c2 + c3) * 2.0 + c4) * sixth,
+            None => {
+                let mut c = xc;
+                let s = c.as_mut_slice();
+                for i in 0..n {
+                    s[i] += (kc[0][i] + (kc[1][i] + kc[2][i]) * 2.0 + kc[3][i]) * sixth;
+                }
+                c
+            }
         };
         self.steps += 1;
-        self.t = self.steps as f64 * h;
+        self.t = t_next;
         if let Err(e) = self.check_limits() {
             self.failure = Some(e.clone());
             return Err(e);
@@ -573,9 +602,6 @@ impl Simulation {
                 state: state(),
             })
         };
-        if !self.ctrl.iter().all(|v| v.is_finite()) {
-            return fail("controller state is not finite".into());
-        }
         let all = [b.position, b.velocity, b.attitude, b.body_rates];
         if all.iter().any(|v| v.iter().any(|x| !x.is_finite())) {
             return fail("state is not finite".into());
@@ -607,11 +633,50 @@ impl Simulation {
             .controller
             .state_is_bounded(&self.ctrl, l.max_controller_state)
         {
+            if !self.ctrl.as_slice().iter().all(|v| v.is_finite()) {
+                return fail("controller state is not finite".into());
+            }
             return fail(format!(
                 "a controller state (critic weight or observer) left [-{0}, {0}] (limits.max_controller_state)",
                 l.max_controller_state
             ));
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A live change of the integration step keeps time continuous and steps by the new dt.
+    #[test]
+    fn live_dt_change_keeps_time_continuous() {
+        let mut scenario = Scenario::builtin("paper-tracking").expect("built-in scenario");
+        let mut sim = Simulation::new(&scenario).expect("builds");
+        sim.run_until(0.5).expect("runs");
+        let t0 = sim.time();
+        assert!((t0 - 0.5).abs() < 1e-9);
+        scenario.integrator.dt = 0.002;
+        sim.apply_live(&scenario).expect("applies");
+        sim.step().expect("steps");
+        assert!(
+            (sim.time() - (t0 + 0.002)).abs() < 1e-12,
+            "t = {}",
+            sim.time()
+        );
+        sim.run_until(1.0).expect("runs");
+        assert!((sim.time() - 1.0).abs() < 1e-9, "t = {}", sim.time());
+    }
+
+    /// The last RK4 stage and the next step's first stage share the same instant, bit for bit.
+    #[test]
+    fn steps_land_on_the_time_grid() {
+        let scenario = Scenario::builtin("paper-tracking").expect("built-in scenario");
+        let mut sim = Simulation::new(&scenario).expect("builds");
+        for k in 1..=1000u32 {
+            sim.step().expect("steps");
+            assert_eq!(sim.time().to_bits(), (f64::from(k) * sim.dt()).to_bits());
+        }
     }
 }

@@ -40,25 +40,36 @@ fn bench(c: &mut Criterion) {
     let ghost = helix_recording(2e-3);
     let frame = SceneFrame::from_recording(&rec, None, &[]).with_ghost(&ghost, None);
     let camera = OrbitCamera::fitted(&frame.bounds());
-    let mut scene = OffscreenScene::new(&gpu);
     let (w, h) = (1280, 720);
-    // Warm-up, then a plain timing that does not depend on criterion's output format.
+    // The default (the adapter's policy: no MSAA on a software rasteriser), then 4x MSAA, timed in
+    // the same run so that their ratio is meaningful; a plain timing that does not depend on
+    // criterion's output format.
+    let mut scene = OffscreenScene::new(&gpu);
+    for mut s in [
+        OffscreenScene::new(&gpu),
+        OffscreenScene::with_sample_count(&gpu, 4),
+    ] {
+        // Warm-up.
+        if let Err(e) = s.render(&gpu, &frame, &camera, w, h) {
+            panic!("render failed: {e}");
+        }
+        let n = 20;
+        let start = Instant::now();
+        for _ in 0..n {
+            if let Err(e) = s.render(&gpu, &frame, &camera, w, h) {
+                panic!("render failed: {e}");
+            }
+        }
+        let ms = start.elapsed().as_secs_f64() * 1e3 / f64::from(n);
+        println!(
+            "render 1280x720, 40 s helix (+ghost), {} MSAA x{}: {ms:.1} ms/frame (incl. readback)",
+            gpu.adapter_summary(),
+            s.sample_count()
+        );
+    }
     if let Err(e) = scene.render(&gpu, &frame, &camera, w, h) {
         panic!("render failed: {e}");
     }
-    let n = 20;
-    let start = Instant::now();
-    for _ in 0..n {
-        if let Err(e) = scene.render(&gpu, &frame, &camera, w, h) {
-            panic!("render failed: {e}");
-        }
-    }
-    let ms = start.elapsed().as_secs_f64() * 1e3 / f64::from(n);
-    println!(
-        "render 1280x720, 40 s helix (+ghost), {} MSAA x{}: {ms:.1} ms/frame (incl. readback)",
-        gpu.adapter_summary(),
-        scene.sample_count()
-    );
     c.bench_function("render_1280x720_helix", |b| {
         b.iter(|| scene.render(&gpu, &frame, &camera, w, h))
     });

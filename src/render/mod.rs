@@ -27,8 +27,9 @@ pub use callback::{EguiPassFormat, SceneCallback, SceneCallbackResources, scene_
 pub use camera::{Bounds3, OrbitCamera};
 pub use egui_offscreen::{EguiOffscreen, render_egui_to_image};
 pub use offscreen::{
-    EXIT_NO_ADAPTER, GpuContext, OFFSCREEN_FORMAT, OffscreenScene, RenderError, RgbaImage,
-    read_png, render_scene, supported_sample_count, write_png,
+    EXIT_NO_ADAPTER, GpuContext, MSAA_ENV, OFFSCREEN_FORMAT, OffscreenScene, RenderError,
+    RgbaImage, max_supported_sample_count, read_png, render_scene, supported_sample_count,
+    write_png,
 };
 pub use renderer::{DEPTH_FORMAT, SceneRenderer, SceneTarget};
 pub use scene::{

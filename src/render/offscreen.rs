@@ -82,8 +82,34 @@ pub struct GpuContext {
     pub queue: wgpu::Queue,
 }
 
-/// The largest of 4 and 1 that `format` and the depth format both support for MSAA on `adapter`.
+/// Environment variable that overrides the MSAA policy: `1` (off) or `4`.
+pub const MSAA_ENV: &str = "QUADSIM_MSAA";
+
+/// The MSAA sample count the scene renders with on `adapter`: 4 where `format` and the depth
+/// format support it on a hardware adapter; 1 on a software rasteriser (lavapipe, llvmpipe,
+/// SwiftShader), where every extra sample is paid on the CPU (4x costs 3x the frame time there)
+/// and the lines are anti-aliased analytically in the shader anyway. `QUADSIM_MSAA=1|4` overrides
+/// (4 still needs the adapter's support); another value is ignored with a warning.
 pub fn supported_sample_count(adapter: &wgpu::Adapter, format: wgpu::TextureFormat) -> u32 {
+    let supported = max_supported_sample_count(adapter, format);
+    match std::env::var(MSAA_ENV).ok().as_deref().map(str::trim) {
+        Some("1") => 1,
+        Some("4") => supported,
+        other => {
+            if let Some(v) = other.filter(|v| !v.is_empty()) {
+                eprintln!("quadsim: {MSAA_ENV}={v} ignored (expected 1 or 4)");
+            }
+            if adapter.get_info().device_type == wgpu::DeviceType::Cpu {
+                1
+            } else {
+                supported
+            }
+        }
+    }
+}
+
+/// The largest of 4 and 1 that `format` and the depth format both support for MSAA on `adapter`.
+pub fn max_supported_sample_count(adapter: &wgpu::Adapter, format: wgpu::TextureFormat) -> u32 {
     let ok = |f: wgpu::TextureFormat| {
         let features = adapter.get_texture_format_features(f);
         features.flags.sample_count_supported(4)
@@ -140,7 +166,7 @@ impl GpuContext {
         format!("{} ({:?}, {:?})", info.name, info.backend, info.device_type)
     }
 
-    /// MSAA sample count used for offscreen scene renders (4 where supported, else 1).
+    /// MSAA sample count used for offscreen scene renders ([`supported_sample_count`]).
     pub fn sample_count(&self) -> u32 {
         supported_sample_count(&self.adapter, OFFSCREEN_FORMAT)
     }
@@ -216,7 +242,16 @@ pub struct OffscreenScene {
 impl OffscreenScene {
     /// Pipelines for [`OFFSCREEN_FORMAT`] at the context's MSAA sample count.
     pub fn new(gpu: &GpuContext) -> Self {
-        let samples = gpu.sample_count();
+        Self::with_sample_count(gpu, gpu.sample_count())
+    }
+
+    /// Resources for `samples`-sample MSAA (4 falls back to 1 where the adapter lacks it).
+    pub fn with_sample_count(gpu: &GpuContext, samples: u32) -> Self {
+        let samples = if samples > 1 {
+            max_supported_sample_count(&gpu.adapter, OFFSCREEN_FORMAT)
+        } else {
+            1
+        };
         Self {
             renderer: SceneRenderer::new(&gpu.device, OFFSCREEN_FORMAT, samples),
             target: SceneTarget::new(&gpu.device, OFFSCREEN_FORMAT, samples, [1, 1]),

@@ -198,6 +198,10 @@ pub struct QuadsimApp {
     pub backend: String,
     /// Frames drawn since start.
     pub frame: u64,
+    /// The window's clear colour paints the panels' background (their own fill is made
+    /// transparent): one full-window fill less per frame, which is what a software rasteriser
+    /// pays most for. Set by the native window; the offscreen renders and tests paint panels.
+    pub clear_paints_panels: bool,
     /// CSS pixels (web) or physical points per egui point: `ctx.zoom_factor()` of the last frame.
     zoom_factor: f32,
     /// Web: the scenario file the user is uploading, until it has been read.
@@ -280,6 +284,7 @@ impl QuadsimApp {
             has_renderer: false,
             backend: String::new(),
             frame: 0,
+            clear_paints_panels: false,
             zoom_factor: 1.0,
             #[cfg(target_arch = "wasm32")]
             pending_upload: None,
@@ -619,10 +624,30 @@ pub fn default_scenario() -> Scenario {
     })
 }
 
+/// The panels' background colour of `visuals` (the dark theme's when the panels are transparent).
+fn panel_background(visuals: &egui::Visuals) -> egui::Color32 {
+    if visuals.panel_fill == egui::Color32::TRANSPARENT {
+        egui::Visuals::dark().panel_fill
+    } else {
+        visuals.panel_fill
+    }
+}
+
 impl eframe::App for QuadsimApp {
+    fn clear_color(&self, visuals: &egui::Visuals) -> [f32; 4] {
+        panel_background(visuals).to_normalized_gamma_f32()
+    }
+
     fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
         #[cfg(not(target_arch = "wasm32"))]
         let started = web_time::Instant::now();
+        if self.clear_paints_panels {
+            let fill = ui.visuals().panel_fill;
+            if fill != egui::Color32::TRANSPARENT {
+                ui.ctx()
+                    .global_style_mut(|s| s.visuals.panel_fill = egui::Color32::TRANSPARENT);
+            }
+        }
         self.frame_ui(ui);
         #[cfg(not(target_arch = "wasm32"))]
         self.auto_exit_tick(ui.ctx(), started.elapsed().as_secs_f64());

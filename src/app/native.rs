@@ -282,6 +282,9 @@ pub fn run_gui(args: &GuiArgs) -> Result<(), GuiError> {
             .with_inner_size(args.size.0)
             .with_min_inner_size([640.0, 400.0]),
         renderer: eframe::Renderer::Wgpu,
+        // The interface is flat colours (no gradients to band), and dithering costs a software
+        // rasteriser about a sixth of the frame.
+        dithering: false,
         // The smoke test sizes the window itself.
         persist_window: args.frames.is_none(),
         ..Default::default()
@@ -294,6 +297,7 @@ pub fn run_gui(args: &GuiArgs) -> Result<(), GuiError> {
         Box::new(move |cc| {
             cc.egui_ctx.set_theme(egui::Theme::Dark);
             let mut app = QuadsimApp::from_creation_context(cc, scenario);
+            app.clear_paints_panels = true;
             if a.ghost {
                 app.set_ghost(Some(GhostKind::ObserversToggled));
             }

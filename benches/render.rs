@@ -70,12 +70,107 @@ fn bench(c: &mut Criterion) {
     if let Err(e) = scene.render(&gpu, &frame, &camera, w, h) {
         panic!("render failed: {e}");
     }
+    app_frames(&gpu);
     c.bench_function("render_1280x720_helix", |b| {
         b.iter(|| scene.render(&gpu, &frame, &camera, w, h))
     });
     c.bench_function("frame_from_recording_40k_samples", |b| {
         b.iter(|| SceneFrame::from_recording(&rec, Some(30_000), &[]))
     });
+}
+
+/// The app's full layout at 1280x720 (paper tracking run at t = 35 s: full paths, all plots, the
+/// tuning panel), one frame = the interface built, tessellated and painted with its 3D view, GPU
+/// waited for; what a window frame costs less its presentation. The native window's painter
+/// (`EguiMeshPainter`, panels painted by the clear as in the window) against egui_wgpu's.
+fn app_frames(gpu: &GpuContext) {
+    use eframe::egui;
+    use quadsim::app::{QuadsimApp, UiState};
+    use quadsim::render::EguiOffscreen;
+    use quadsim::scenario::Scenario;
+    let scenario = match Scenario::builtin("paper-tracking") {
+        Ok(s) => s,
+        Err(e) => panic!("built-in scenario: {e}"),
+    };
+    let mut app = QuadsimApp::new(scenario, UiState::default());
+    app.has_renderer = true;
+    app.run_to(35.0);
+    let size = [1280.0, 720.0];
+    {
+        // The CPU part alone: build and tessellate the interface (no painting).
+        let ctx = egui::Context::default();
+        ctx.set_theme(egui::Theme::Dark);
+        let n = 20;
+        let mut ms = 0.0;
+        for i in 0..(n + 3) {
+            let input = egui::RawInput {
+                screen_rect: Some(egui::Rect::from_min_size(
+                    egui::Pos2::ZERO,
+                    egui::vec2(size[0], size[1]),
+                )),
+                time: Some(f64::from(i) / 60.0),
+                ..Default::default()
+            };
+            let start = Instant::now();
+            let out = ctx.run_ui(input, |ui| app.layout_ui(ui));
+            let mut delta = out.textures_delta;
+            let jobs = ctx.tessellate(out.shapes, out.pixels_per_point);
+            if i == 0 {
+                let tris: usize = jobs
+                    .iter()
+                    .map(|j| match &j.primitive {
+                        egui::epaint::Primitive::Mesh(m) => m.indices.len() / 3,
+                        egui::epaint::Primitive::Callback(_) => 0,
+                    })
+                    .sum();
+                println!("app frame: {} meshes, {tris} triangles", jobs.len());
+            }
+            std::hint::black_box(jobs);
+            delta.clear();
+            if i >= 3 {
+                ms += start.elapsed().as_secs_f64() * 1e3 / f64::from(n);
+            }
+        }
+        println!(
+            "app frame 1280x720, interface built and tessellated (CPU only): {ms:.1} ms/frame"
+        );
+    }
+    let painters = [
+        (
+            "mesh painter (native window)",
+            EguiOffscreen::with_mesh_painter(gpu),
+            true,
+        ),
+        ("egui_wgpu painter", EguiOffscreen::new(gpu), false),
+    ];
+    for (label, mut offscreen, transparent) in painters {
+        if transparent {
+            offscreen
+                .context()
+                .global_style_mut(|s| s.visuals.panel_fill = egui::Color32::TRANSPARENT);
+        }
+        let n = 30;
+        let mut time = 0.0;
+        let mut frame = |offscreen: &mut EguiOffscreen, app: &mut QuadsimApp| {
+            time += 1.0 / 60.0;
+            let start = Instant::now();
+            if let Err(e) = offscreen.frame(gpu, size, time, |ui| app.layout_ui(ui)) {
+                panic!("app frame failed: {e}");
+            }
+            start.elapsed().as_secs_f64() * 1e3
+        };
+        for _ in 0..3 {
+            frame(&mut offscreen, &mut app);
+        }
+        let mut ms: Vec<f64> = (0..n).map(|_| frame(&mut offscreen, &mut app)).collect();
+        ms.sort_by(f64::total_cmp);
+        println!(
+            "app frame 1280x720 (paper tracking at t = 35 s, all plots), {label}, {}: median {:.1} ms/frame (fastest {:.1})",
+            gpu.adapter_summary(),
+            ms[n / 2],
+            ms[0]
+        );
+    }
 }
 
 criterion_group! {

@@ -374,3 +374,43 @@ fn paper_scenario_screenshot_shows_the_path_where_the_camera_projects_it() {
         );
     }
 }
+
+/// The native window's painter (`EguiMeshPainter`, branch-free shader) paints the app's whole
+/// layout, 3D view included, like egui_wgpu's painter does.
+#[test]
+fn mesh_painter_paints_the_app_layout_like_egui_wgpu() {
+    use quadsim::app::{QuadsimApp, UiState};
+    use quadsim::scenario::Scenario;
+    let gpu = gpu();
+    let scenario = Scenario::builtin("paper-tracking").expect("built-in scenario");
+    let mut app = QuadsimApp::new(scenario, UiState::default());
+    app.has_renderer = true;
+    app.run_to(8.0);
+    let size = [1280.0, 720.0];
+    let reference = EguiOffscreen::new(&gpu)
+        .render(&gpu, size, 1.0, |ui| app.layout_ui(ui))
+        .expect("egui_wgpu render");
+    let mesh = EguiOffscreen::with_mesh_painter(&gpu)
+        .render(&gpu, size, 1.0, |ui| app.layout_ui(ui))
+        .expect("mesh painter render");
+    save("layout_egui_wgpu.png", &reference);
+    save("layout_mesh_painter.png", &mesh);
+    assert!(
+        distinct_colors(&mesh) > 40,
+        "the mesh painter's image looks blank"
+    );
+    // egui_wgpu filters textures by hand here (its "predictable" mode), the mesh painter with the
+    // sampler: glyph edges may differ slightly, nothing else.
+    let mut bad = 0;
+    for (a, b) in mesh.pixels.chunks(4).zip(reference.pixels.chunks(4)) {
+        if (0..3).any(|k| a[k].abs_diff(b[k]) > 40) {
+            bad += 1;
+        }
+    }
+    let allowed = mesh.pixels.len() / 4 / 200;
+    assert!(
+        bad <= allowed,
+        "{bad} pixels differ (allowed {allowed}); see {}",
+        out_dir().display()
+    );
+}

@@ -58,8 +58,17 @@ pub enum View {
 
 type PlotFn = fn(&mut egui::Ui, &crate::telemetry::Recording, &PlotOptions<'_>);
 
-/// Most points per plotted line: a plot is a few hundred pixels wide, so more would not show.
+/// Most points per plotted line (a wide plot on a large screen).
 pub const PLOT_MAX_POINTS: usize = 800;
+/// Fewest points per plotted line.
+pub const PLOT_MIN_POINTS: usize = 100;
+
+/// Points per line for a plot `width_px` pixels wide: one min/max pair (the decimation keeps both
+/// extremes of a bucket) per two pixel columns, which is all a line of that width can show, and
+/// what keeps a software rasteriser's triangle count in check.
+pub fn plot_points_for_width(width_px: f32) -> usize {
+    (width_px.max(0.0) as usize).clamp(PLOT_MIN_POINTS, PLOT_MAX_POINTS)
+}
 
 const ERROR_COLOR: Color32 = Color32::from_rgb(255, 110, 100);
 
@@ -238,13 +247,13 @@ impl QuadsimApp {
         }
     }
 
-    fn plot_options(&self, height: f32) -> PlotOptions<'_> {
+    fn plot_options(&self, height: f32, width_px: f32) -> PlotOptions<'_> {
         PlotOptions {
             w_c1_optimal: self.sim.riccati_w_c1(),
             ghost: self.comparison_recording(),
             cursor_t: Some(self.view_time()),
             window_s: self.controls.window.seconds(),
-            max_points: PLOT_MAX_POINTS,
+            max_points: plot_points_for_width(width_px),
             height,
             link_group: Some(egui::Id::unique("quadsim time axis")),
             show_legend: height >= 200.0,
@@ -259,7 +268,9 @@ impl QuadsimApp {
         }
         // Title and spacing take about 26 points per row.
         let h = (avail_h / rows.len() as f32 - 26.0).max(60.0);
-        let opts = self.plot_options(h);
+        // Two columns.
+        let width_px = 0.5 * ui.available_width() * ui.ctx().pixels_per_point();
+        let opts = self.plot_options(h, width_px);
         let rec = self.sim.recording();
         for row in rows {
             ui.columns(2, |cols| {

@@ -18,6 +18,8 @@ pub mod ghost;
 pub mod layout;
 #[cfg(not(target_arch = "wasm32"))]
 pub mod native;
+#[cfg(not(target_arch = "wasm32"))]
+pub mod nested;
 pub mod tuning;
 
 use std::collections::BTreeMap;
@@ -202,6 +204,9 @@ pub struct QuadsimApp {
     /// transparent): one full-window fill less per frame, which is what a software rasteriser
     /// pays most for. Set by the native window; the offscreen renders and tests paint panels.
     pub clear_paints_panels: bool,
+    /// The native window's inner context, painted by [`crate::render::EguiMeshPainter`].
+    #[cfg(not(target_arch = "wasm32"))]
+    pub nested: Option<nested::NestedUi>,
     /// CSS pixels (web) or physical points per egui point: `ctx.zoom_factor()` of the last frame.
     zoom_factor: f32,
     /// Web: the scenario file the user is uploading, until it has been read.
@@ -285,6 +290,8 @@ impl QuadsimApp {
             backend: String::new(),
             frame: 0,
             clear_paints_panels: false,
+            #[cfg(not(target_arch = "wasm32"))]
+            nested: None,
             zoom_factor: 1.0,
             #[cfg(target_arch = "wasm32")]
             pending_upload: None,
@@ -633,6 +640,13 @@ fn panel_background(visuals: &egui::Visuals) -> egui::Color32 {
     }
 }
 
+/// Makes the panels of `ctx` paint no background (the window's clear colour shows through).
+fn transparent_panels(ctx: &egui::Context) {
+    if ctx.global_style().visuals.panel_fill != egui::Color32::TRANSPARENT {
+        ctx.global_style_mut(|s| s.visuals.panel_fill = egui::Color32::TRANSPARENT);
+    }
+}
+
 impl eframe::App for QuadsimApp {
     fn clear_color(&self, visuals: &egui::Visuals) -> [f32; 4] {
         panel_background(visuals).to_normalized_gamma_f32()
@@ -642,12 +656,19 @@ impl eframe::App for QuadsimApp {
         #[cfg(not(target_arch = "wasm32"))]
         let started = web_time::Instant::now();
         if self.clear_paints_panels {
-            let fill = ui.visuals().panel_fill;
-            if fill != egui::Color32::TRANSPARENT {
-                ui.ctx()
-                    .global_style_mut(|s| s.visuals.panel_fill = egui::Color32::TRANSPARENT);
-            }
+            transparent_panels(ui.ctx());
         }
+        #[cfg(not(target_arch = "wasm32"))]
+        if let Some(nested) = self.nested.take() {
+            if self.clear_paints_panels {
+                transparent_panels(nested.context());
+            }
+            nested.run(ui, |ui| self.frame_ui(ui));
+            self.nested = Some(nested);
+        } else {
+            self.frame_ui(ui);
+        }
+        #[cfg(target_arch = "wasm32")]
         self.frame_ui(ui);
         #[cfg(not(target_arch = "wasm32"))]
         self.auto_exit_tick(ui.ctx(), started.elapsed().as_secs_f64());

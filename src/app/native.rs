@@ -298,6 +298,9 @@ pub fn run_gui(args: &GuiArgs) -> Result<(), GuiError> {
             cc.egui_ctx.set_theme(egui::Theme::Dark);
             let mut app = QuadsimApp::from_creation_context(cc, scenario);
             app.clear_paints_panels = true;
+            if let Some(rs) = cc.wgpu_render_state.as_ref() {
+                app.nested = super::nested::NestedUi::install(rs);
+            }
             if a.ghost {
                 app.set_ghost(Some(GhostKind::ObserversToggled));
             }

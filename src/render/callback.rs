@@ -287,7 +287,15 @@ pub fn scene_ui(
 ) -> egui::Response {
     let (rect, response) = ui.allocate_exact_size(size, egui::Sense::click_and_drag());
     let callback = SceneCallback::new(id, rect, ui.ctx().pixels_per_point(), frame, camera);
-    ui.painter()
-        .add(egui_wgpu::Callback::new_paint_callback(rect, callback));
+    if super::egui_painter::painted_by_mesh_painter(ui.ctx()) {
+        // The mesh painter prepares and paints scene callbacks itself.
+        ui.painter().add(egui::PaintCallback {
+            rect,
+            callback: Arc::new(callback),
+        });
+    } else {
+        ui.painter()
+            .add(egui_wgpu::Callback::new_paint_callback(rect, callback));
+    }
     response
 }

@@ -6,12 +6,18 @@ use eframe::egui_wgpu;
 use eframe::wgpu;
 
 use super::callback::{EguiPassFormat, SceneCallbackResources};
+use super::egui_painter::EguiMeshPainter;
 use super::offscreen::{GpuContext, OFFSCREEN_FORMAT, RenderError, RgbaImage};
 
 /// Renders egui UIs offscreen, keeping the egui context and renderer between calls.
 pub struct EguiOffscreen {
     ctx: egui::Context,
     renderer: egui_wgpu::Renderer,
+    /// With [`EguiOffscreen::with_mesh_painter`]: paints with [`EguiMeshPainter`] instead of
+    /// egui_wgpu (the native window's painter); its 3D views use `renderer`'s callback resources.
+    mesh: Option<EguiMeshPainter>,
+    /// The target of [`EguiOffscreen::frame`], kept while its size stays.
+    target: Option<wgpu::Texture>,
 }
 
 /// Passes run per image: egui lays some widgets out over two passes (sizes learnt in the first).
@@ -43,7 +49,22 @@ impl EguiOffscreen {
         );
         let ctx = egui::Context::default();
         ctx.set_theme(egui::Theme::Dark);
-        Self { ctx, renderer }
+        Self {
+            ctx,
+            renderer,
+            mesh: None,
+            target: None,
+        }
+    }
+
+    /// Like [`EguiOffscreen::new`], painting with [`EguiMeshPainter`] (what the native window
+    /// uses) instead of egui_wgpu.
+    pub fn with_mesh_painter(gpu: &GpuContext) -> Self {
+        let mut s = Self::new(gpu);
+        s.mesh = Some(EguiMeshPainter::new(&gpu.device, OFFSCREEN_FORMAT));
+        s.ctx
+            .data_mut(|d| d.insert_temp(super::egui_painter::painted_by_mesh_painter_id(), true));
+        s
     }
 
     /// The egui context (to change style or fonts).
@@ -52,7 +73,8 @@ impl EguiOffscreen {
     }
 
     /// Runs `ui_fn` in a central panel of `size_points` at `pixels_per_point` and returns the
-    /// painted image (`size_points * pixels_per_point` pixels).
+    /// painted image (`size_points * pixels_per_point` pixels). egui lays some widgets out over
+    /// two passes, so this runs the interface three times and paints the last.
     pub fn render(
         &mut self,
         gpu: &GpuContext,
@@ -60,11 +82,49 @@ impl EguiOffscreen {
         pixels_per_point: f32,
         mut ui_fn: impl FnMut(&mut egui::Ui),
     ) -> Result<RgbaImage, RenderError> {
-        let ppp = if pixels_per_point.is_finite() && pixels_per_point > 0.0 {
-            pixels_per_point
-        } else {
-            1.0
-        };
+        for pass in 0..PASSES - 1 {
+            let mut out = self.run(
+                gpu,
+                size_points,
+                pixels_per_point,
+                pass as f64 * 0.1,
+                &mut ui_fn,
+            )?;
+            self.apply_textures(gpu, &out.textures_delta);
+            self.free_textures(&mut out.textures_delta);
+        }
+        let texture = self.frame_at(
+            gpu,
+            size_points,
+            pixels_per_point,
+            (PASSES - 1) as f64 * 0.1,
+            &mut ui_fn,
+        )?;
+        gpu.read_texture(&texture)
+    }
+
+    /// One frame: runs `ui_fn` once at `time` (s), paints it and waits for the GPU; returns the
+    /// target (kept for the next frame of the same size). What a window frame costs, less the
+    /// presentation.
+    pub fn frame(
+        &mut self,
+        gpu: &GpuContext,
+        size_points: [f32; 2],
+        time: f64,
+        mut ui_fn: impl FnMut(&mut egui::Ui),
+    ) -> Result<(), RenderError> {
+        self.frame_at(gpu, size_points, 1.0, time, &mut ui_fn)?;
+        gpu.device
+            .poll(wgpu::PollType::wait_indefinitely())
+            .map_err(|e| RenderError::Readback(e.to_string()))?;
+        Ok(())
+    }
+
+    fn size_px(
+        gpu: &GpuContext,
+        size_points: [f32; 2],
+        ppp: f32,
+    ) -> Result<(u32, u32), RenderError> {
         let width = (size_points[0] * ppp).round();
         let height = (size_points[1] * ppp).round();
         let max = gpu.device.limits().max_texture_dimension_2d as f32;
@@ -74,13 +134,30 @@ impl EguiOffscreen {
                 height.max(0.0) as u32,
             ));
         }
-        let (width, height) = (width as u32, height as u32);
+        Ok((width as u32, height as u32))
+    }
+
+    fn run(
+        &mut self,
+        gpu: &GpuContext,
+        size_points: [f32; 2],
+        pixels_per_point: f32,
+        time: f64,
+        ui_fn: &mut impl FnMut(&mut egui::Ui),
+    ) -> Result<egui::FullOutput, RenderError> {
+        let ppp = if pixels_per_point.is_finite() && pixels_per_point > 0.0 {
+            pixels_per_point
+        } else {
+            1.0
+        };
+        Self::size_px(gpu, size_points, ppp)?;
         let mut input = egui::RawInput {
             screen_rect: Some(egui::Rect::from_min_size(
                 egui::Pos2::ZERO,
                 egui::vec2(size_points[0], size_points[1]),
             )),
             max_texture_side: Some(gpu.device.limits().max_texture_dimension_2d as usize),
+            time: Some(time),
             ..Default::default()
         };
         input
@@ -88,31 +165,48 @@ impl EguiOffscreen {
             .entry(egui::ViewportId::ROOT)
             .or_default()
             .native_pixels_per_point = Some(ppp);
+        Ok(self.ctx.run_ui(input, |ui| {
+            egui::CentralPanel::default().show(ui, |ui| ui_fn(ui));
+        }))
+    }
 
-        let mut output = None;
-        for pass in 0..PASSES {
-            let mut raw = input.clone();
-            raw.time = Some(pass as f64 * 0.1);
-            let mut out = self.ctx.run_ui(raw, |ui| {
-                egui::CentralPanel::default().show(ui, |ui| ui_fn(ui));
-            });
-            for (id, deltas) in &out.textures_delta.set {
-                for delta in deltas {
-                    self.renderer
-                        .update_texture(&gpu.device, &gpu.queue, *id, delta);
+    fn apply_textures(&mut self, gpu: &GpuContext, delta: &egui::TexturesDelta) {
+        match &mut self.mesh {
+            Some(mesh) => mesh.update_textures(&gpu.device, &gpu.queue, delta),
+            None => {
+                for (id, deltas) in &delta.set {
+                    for d in deltas {
+                        self.renderer
+                            .update_texture(&gpu.device, &gpu.queue, *id, d);
+                    }
                 }
             }
-            if pass + 1 < PASSES {
-                for id in &out.textures_delta.free {
-                    self.renderer.free_texture(id);
-                }
-                out.textures_delta.clear();
-            }
-            output = Some(out);
         }
-        let Some(mut output) = output else {
-            return Err(RenderError::Readback("egui produced no output".into()));
-        };
+    }
+
+    /// Frees what `delta` releases and marks it handled.
+    fn free_textures(&mut self, delta: &mut egui::TexturesDelta) {
+        // The mesh painter frees at its next update.
+        if self.mesh.is_none() {
+            for id in &delta.free {
+                self.renderer.free_texture(id);
+            }
+        }
+        delta.clear();
+    }
+
+    /// Runs `ui_fn` once and paints it into the kept target (submitted, not waited for).
+    fn frame_at(
+        &mut self,
+        gpu: &GpuContext,
+        size_points: [f32; 2],
+        pixels_per_point: f32,
+        time: f64,
+        ui_fn: &mut impl FnMut(&mut egui::Ui),
+    ) -> Result<wgpu::Texture, RenderError> {
+        let mut output = self.run(gpu, size_points, pixels_per_point, time, ui_fn)?;
+        let (width, height) = Self::size_px(gpu, size_points, output.pixels_per_point)?;
+        self.apply_textures(gpu, &output.textures_delta);
         let jobs = self
             .ctx
             .tessellate(std::mem::take(&mut output.shapes), output.pixels_per_point);
@@ -120,29 +214,48 @@ impl EguiOffscreen {
             size_in_pixels: [width, height],
             pixels_per_point: output.pixels_per_point,
         };
-        let texture = gpu.device.create_texture(&wgpu::TextureDescriptor {
-            label: Some("egui offscreen"),
-            size: wgpu::Extent3d {
-                width,
-                height,
-                depth_or_array_layers: 1,
-            },
-            mip_level_count: 1,
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
-            format: OFFSCREEN_FORMAT,
-            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
-            view_formats: &[],
-        });
+        let texture = match &self.target {
+            Some(t) if t.width() == width && t.height() == height => t.clone(),
+            _ => {
+                let t = gpu.device.create_texture(&wgpu::TextureDescriptor {
+                    label: Some("egui offscreen"),
+                    size: wgpu::Extent3d {
+                        width,
+                        height,
+                        depth_or_array_layers: 1,
+                    },
+                    mip_level_count: 1,
+                    sample_count: 1,
+                    dimension: wgpu::TextureDimension::D2,
+                    format: OFFSCREEN_FORMAT,
+                    usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
+                    view_formats: &[],
+                });
+                self.target = Some(t.clone());
+                t
+            }
+        };
         let view = texture.create_view(&wgpu::TextureViewDescriptor::default());
         let mut encoder = gpu
             .device
             .create_command_encoder(&wgpu::CommandEncoderDescriptor {
                 label: Some("egui offscreen"),
             });
-        let user_buffers =
-            self.renderer
-                .update_buffers(&gpu.device, &gpu.queue, &mut encoder, &jobs, &screen);
+        let user_buffers = match &mut self.mesh {
+            Some(mesh) => mesh.prepare(
+                &gpu.device,
+                &gpu.queue,
+                &mut encoder,
+                &jobs,
+                [width, height],
+                output.pixels_per_point,
+                &mut self.renderer.callback_resources,
+            ),
+            None => {
+                self.renderer
+                    .update_buffers(&gpu.device, &gpu.queue, &mut encoder, &jobs, &screen)
+            }
+        };
         {
             let mut pass = encoder
                 .begin_render_pass(&wgpu::RenderPassDescriptor {
@@ -159,18 +272,22 @@ impl EguiOffscreen {
                     ..Default::default()
                 })
                 .forget_lifetime();
-            self.renderer.render(&mut pass, &jobs, &screen);
+            match &self.mesh {
+                Some(mesh) => mesh.paint(
+                    &mut pass,
+                    [width, height],
+                    &self.renderer.callback_resources,
+                ),
+                None => self.renderer.render(&mut pass, &jobs, &screen),
+            }
         }
         gpu.queue.submit(
             user_buffers
                 .into_iter()
                 .chain(std::iter::once(encoder.finish())),
         );
-        for id in &output.textures_delta.free {
-            self.renderer.free_texture(id);
-        }
-        output.textures_delta.clear();
-        gpu.read_texture(&texture)
+        self.free_textures(&mut output.textures_delta);
+        Ok(texture)
     }
 }
 

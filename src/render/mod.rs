@@ -18,6 +18,7 @@
 pub mod callback;
 pub mod camera;
 pub mod egui_offscreen;
+pub mod egui_painter;
 pub mod geometry;
 pub mod offscreen;
 pub mod renderer;
@@ -26,6 +27,9 @@ pub mod scene;
 pub use callback::{EguiPassFormat, SceneCallback, SceneCallbackResources, scene_ui};
 pub use camera::{Bounds3, OrbitCamera};
 pub use egui_offscreen::{EguiOffscreen, render_egui_to_image};
+pub use egui_painter::{
+    EguiMeshPainter, NestedPaint, painted_by_mesh_painter, painted_by_mesh_painter_id,
+};
 pub use offscreen::{
     EXIT_NO_ADAPTER, GpuContext, MSAA_ENV, OFFSCREEN_FORMAT, OffscreenScene, RenderError,
     RgbaImage, max_supported_sample_count, read_png, render_scene, supported_sample_count,

@@ -1,0 +1,589 @@
+//! A painter for egui's tessellated output with a branch-free shader (`shaders/egui_mesh.wgsl`).
+//!
+//! Why: egui_wgpu's fragment shader carries a branch for "predictable texture filtering" that a
+//! software rasteriser (lavapipe) evaluates for every pixel although a uniform switches it off; a
+//! full-window fill then costs 25–27 ms there instead of 4 ms, and an interface is mostly fills.
+//! This painter draws the same meshes (same vertex format, premultiplied gamma-space blending,
+//! the same texture handling) with a plain shader. The native window uses it through
+//! [`crate::app::nested`]: egui runs the app in an inner context, and one full-window paint callback
+//! of the outer (eframe's) context paints the inner context's meshes with this painter. 3D views
+//! inside come as [`SceneCallback`]s, which it prepares and paints itself.
+
+use std::any::Any;
+use std::collections::HashMap;
+use std::ops::Range;
+use std::sync::Arc;
+
+use eframe::egui;
+use eframe::egui::epaint::{self, ClippedPrimitive, Primitive, TextureId, textures::TexturesDelta};
+use eframe::egui_wgpu::{self, CallbackTrait};
+use eframe::wgpu;
+
+use super::callback::SceneCallback;
+
+/// One vertex as the shader reads it (egui's `Vertex`, in a layout this module fixes).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, bytemuck::Pod, bytemuck::Zeroable)]
+struct GpuVertex {
+    pos: [f32; 2],
+    uv: [f32; 2],
+    color: u32,
+}
+
+/// A texture egui asked for.
+struct TextureEntry {
+    texture: wgpu::Texture,
+    bind_group: wgpu::BindGroup,
+}
+
+/// One recorded draw of the prepared frame.
+enum Draw {
+    Mesh {
+        scissor: [u32; 4],
+        texture: TextureId,
+        indices: Range<u32>,
+        base_vertex: i32,
+    },
+    Scene {
+        scissor: [u32; 4],
+        viewport: [f32; 4],
+        /// The callback's rectangle and clip rectangle (points), pixels per point, target size.
+        rect: egui::Rect,
+        clip: egui::Rect,
+        pixels_per_point: f32,
+        size_px: [u32; 2],
+        callback: Arc<dyn Any + Send + Sync>,
+    },
+}
+
+/// GPU resources and the prepared frame of the painter.
+pub struct EguiMeshPainter {
+    pipeline: wgpu::RenderPipeline,
+    globals: wgpu::Buffer,
+    globals_bind_group: wgpu::BindGroup,
+    texture_layout: wgpu::BindGroupLayout,
+    samplers: HashMap<(wgpu::FilterMode, wgpu::FilterMode, wgpu::AddressMode), wgpu::Sampler>,
+    textures: HashMap<TextureId, TextureEntry>,
+    vertex_buffer: wgpu::Buffer,
+    index_buffer: wgpu::Buffer,
+    draws: Vec<Draw>,
+    /// Textures to free before the next frame's changes (egui frees them after painting).
+    pending_free: Vec<TextureId>,
+}
+
+fn buffer(
+    device: &wgpu::Device,
+    label: &str,
+    usage: wgpu::BufferUsages,
+    size: u64,
+) -> wgpu::Buffer {
+    device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some(label),
+        size: size.max(4).next_power_of_two(),
+        usage: usage | wgpu::BufferUsages::COPY_DST,
+        mapped_at_creation: false,
+    })
+}
+
+/// The scissor rectangle `[x, y, w, h]` in pixels of `clip` (points), clamped to the target.
+fn scissor(clip: egui::Rect, pixels_per_point: f32, size_px: [u32; 2]) -> [u32; 4] {
+    let clamp = |v: f32, max: u32| (v * pixels_per_point).round().clamp(0.0, max as f32) as u32;
+    let (x0, y0) = (clamp(clip.min.x, size_px[0]), clamp(clip.min.y, size_px[1]));
+    let (x1, y1) = (clamp(clip.max.x, size_px[0]), clamp(clip.max.y, size_px[1]));
+    [x0, y0, x1.saturating_sub(x0), y1.saturating_sub(y0)]
+}
+
+impl EguiMeshPainter {
+    /// Resources for drawing into a single-sample `target_format` pass without depth (eframe's).
+    pub fn new(device: &wgpu::Device, target_format: wgpu::TextureFormat) -> Self {
+        let shader = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some("egui_mesh.wgsl"),
+            source: wgpu::ShaderSource::Wgsl(include_str!("../../shaders/egui_mesh.wgsl").into()),
+        });
+        let globals_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("egui mesh globals"),
+            entries: &[wgpu::BindGroupLayoutEntry {
+                binding: 0,
+                visibility: wgpu::ShaderStages::VERTEX,
+                ty: wgpu::BindingType::Buffer {
+                    ty: wgpu::BufferBindingType::Uniform,
+                    has_dynamic_offset: false,
+                    min_binding_size: None,
+                },
+                count: None,
+            }],
+        });
+        let texture_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("egui mesh texture"),
+            entries: &[
+                wgpu::BindGroupLayoutEntry {
+                    binding: 0,
+                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    ty: wgpu::BindingType::Texture {
+                        multisampled: false,
+                        sample_type: wgpu::TextureSampleType::Float { filterable: true },
+                        view_dimension: wgpu::TextureViewDimension::D2,
+                    },
+                    count: None,
+                },
+                wgpu::BindGroupLayoutEntry {
+                    binding: 1,
+                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
+                    count: None,
+                },
+            ],
+        });
+        let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("egui mesh"),
+            bind_group_layouts: &[Some(&globals_layout), Some(&texture_layout)],
+            immediate_size: 0,
+        });
+        let attributes = wgpu::vertex_attr_array![0 => Float32x2, 1 => Float32x2, 2 => Uint32];
+        let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some("egui mesh"),
+            layout: Some(&layout),
+            vertex: wgpu::VertexState {
+                module: &shader,
+                entry_point: Some("vs_main"),
+                buffers: &[Some(wgpu::VertexBufferLayout {
+                    array_stride: std::mem::size_of::<GpuVertex>() as u64,
+                    step_mode: wgpu::VertexStepMode::Vertex,
+                    attributes: &attributes,
+                })],
+                compilation_options: wgpu::PipelineCompilationOptions::default(),
+            },
+            primitive: wgpu::PrimitiveState::default(),
+            depth_stencil: None,
+            multisample: wgpu::MultisampleState::default(),
+            fragment: Some(wgpu::FragmentState {
+                module: &shader,
+                entry_point: Some(if target_format.is_srgb() {
+                    "fs_linear"
+                } else {
+                    "fs_gamma"
+                }),
+                // egui's blending: premultiplied colour; alpha accumulates coverage.
+                targets: &[Some(wgpu::ColorTargetState {
+                    format: target_format,
+                    blend: Some(wgpu::BlendState {
+                        color: wgpu::BlendComponent {
+                            src_factor: wgpu::BlendFactor::One,
+                            dst_factor: wgpu::BlendFactor::OneMinusSrcAlpha,
+                            operation: wgpu::BlendOperation::Add,
+                        },
+                        alpha: wgpu::BlendComponent {
+                            src_factor: wgpu::BlendFactor::OneMinusDstAlpha,
+                            dst_factor: wgpu::BlendFactor::One,
+                            operation: wgpu::BlendOperation::Add,
+                        },
+                    }),
+                    write_mask: wgpu::ColorWrites::ALL,
+                })],
+                compilation_options: wgpu::PipelineCompilationOptions::default(),
+            }),
+            multiview_mask: None,
+            cache: None,
+        });
+        let globals = buffer(device, "egui mesh globals", wgpu::BufferUsages::UNIFORM, 16);
+        let globals_bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("egui mesh globals"),
+            layout: &globals_layout,
+            entries: &[wgpu::BindGroupEntry {
+                binding: 0,
+                resource: globals.as_entire_binding(),
+            }],
+        });
+        Self {
+            pipeline,
+            globals,
+            globals_bind_group,
+            texture_layout,
+            samplers: HashMap::new(),
+            textures: HashMap::new(),
+            vertex_buffer: buffer(
+                device,
+                "egui mesh vertices",
+                wgpu::BufferUsages::VERTEX,
+                1 << 16,
+            ),
+            index_buffer: buffer(
+                device,
+                "egui mesh indices",
+                wgpu::BufferUsages::INDEX,
+                1 << 16,
+            ),
+            draws: Vec::new(),
+            pending_free: Vec::new(),
+        }
+    }
+
+    fn sampler(
+        &mut self,
+        device: &wgpu::Device,
+        options: epaint::textures::TextureOptions,
+    ) -> wgpu::Sampler {
+        let filter = |f: epaint::textures::TextureFilter| match f {
+            epaint::textures::TextureFilter::Nearest => wgpu::FilterMode::Nearest,
+            epaint::textures::TextureFilter::Linear => wgpu::FilterMode::Linear,
+        };
+        let address = match options.wrap_mode {
+            epaint::textures::TextureWrapMode::ClampToEdge => wgpu::AddressMode::ClampToEdge,
+            epaint::textures::TextureWrapMode::Repeat => wgpu::AddressMode::Repeat,
+            epaint::textures::TextureWrapMode::MirroredRepeat => wgpu::AddressMode::MirrorRepeat,
+        };
+        let key = (
+            filter(options.magnification),
+            filter(options.minification),
+            address,
+        );
+        self.samplers
+            .entry(key)
+            .or_insert_with(|| {
+                device.create_sampler(&wgpu::SamplerDescriptor {
+                    label: Some("egui mesh"),
+                    mag_filter: key.0,
+                    min_filter: key.1,
+                    address_mode_u: key.2,
+                    address_mode_v: key.2,
+                    ..Default::default()
+                })
+            })
+            .clone()
+    }
+
+    /// Applies egui's texture changes (new textures, partial updates) and frees the textures the
+    /// previous frame released.
+    pub fn update_textures(
+        &mut self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        delta: &TexturesDelta,
+    ) {
+        for id in self.pending_free.drain(..) {
+            self.textures.remove(&id);
+        }
+        for (id, deltas) in &delta.set {
+            for d in deltas {
+                let epaint::ImageData::Color(image) = &d.image;
+                let [w, h] = image.size;
+                if w == 0 || h == 0 {
+                    continue;
+                }
+                let size = wgpu::Extent3d {
+                    width: w as u32,
+                    height: h as u32,
+                    depth_or_array_layers: 1,
+                };
+                let origin = match d.pos {
+                    Some([x, y]) => wgpu::Origin3d {
+                        x: x as u32,
+                        y: y as u32,
+                        z: 0,
+                    },
+                    None => {
+                        let texture = device.create_texture(&wgpu::TextureDescriptor {
+                            label: Some("egui mesh texture"),
+                            size,
+                            mip_level_count: 1,
+                            sample_count: 1,
+                            dimension: wgpu::TextureDimension::D2,
+                            format: wgpu::TextureFormat::Rgba8Unorm,
+                            usage: wgpu::TextureUsages::TEXTURE_BINDING
+                                | wgpu::TextureUsages::COPY_DST,
+                            view_formats: &[],
+                        });
+                        let sampler = self.sampler(device, d.options);
+                        let view = texture.create_view(&wgpu::TextureViewDescriptor::default());
+                        let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+                            label: Some("egui mesh texture"),
+                            layout: &self.texture_layout,
+                            entries: &[
+                                wgpu::BindGroupEntry {
+                                    binding: 0,
+                                    resource: wgpu::BindingResource::TextureView(&view),
+                                },
+                                wgpu::BindGroupEntry {
+                                    binding: 1,
+                                    resource: wgpu::BindingResource::Sampler(&sampler),
+                                },
+                            ],
+                        });
+                        self.textures.insert(
+                            *id,
+                            TextureEntry {
+                                texture,
+                                bind_group,
+                            },
+                        );
+                        wgpu::Origin3d::ZERO
+                    }
+                };
+                let Some(entry) = self.textures.get(id) else {
+                    // A partial update of a texture that does not exist: nothing to update.
+                    continue;
+                };
+                queue.write_texture(
+                    wgpu::TexelCopyTextureInfo {
+                        texture: &entry.texture,
+                        mip_level: 0,
+                        origin,
+                        aspect: wgpu::TextureAspect::All,
+                    },
+                    bytemuck::cast_slice(image.pixels.as_slice()),
+                    wgpu::TexelCopyBufferLayout {
+                        offset: 0,
+                        bytes_per_row: Some(4 * w as u32),
+                        rows_per_image: Some(h as u32),
+                    },
+                    size,
+                );
+            }
+        }
+        self.pending_free.extend(delta.free.iter().copied());
+    }
+
+    /// Uploads the meshes of `jobs` for a target of `size_px` at `pixels_per_point`, records the
+    /// draws, and prepares the 3D views among them (into `encoder`, with their resources in
+    /// `resources`).
+    #[allow(clippy::too_many_arguments)]
+    pub fn prepare(
+        &mut self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        encoder: &mut wgpu::CommandEncoder,
+        jobs: &[ClippedPrimitive],
+        size_px: [u32; 2],
+        pixels_per_point: f32,
+        resources: &mut egui_wgpu::CallbackResources,
+    ) -> Vec<wgpu::CommandBuffer> {
+        let ppp = pixels_per_point.max(1e-3);
+        let screen_points = [size_px[0] as f32 / ppp, size_px[1] as f32 / ppp];
+        let mut globals = [0u8; 16];
+        globals[..4].copy_from_slice(&screen_points[0].to_le_bytes());
+        globals[4..8].copy_from_slice(&screen_points[1].to_le_bytes());
+        queue.write_buffer(&self.globals, 0, &globals);
+
+        self.draws.clear();
+        let mut vertices: Vec<GpuVertex> = Vec::new();
+        let mut indices: Vec<u32> = Vec::new();
+        let mut extra = Vec::new();
+        let screen = egui_wgpu::ScreenDescriptor {
+            size_in_pixels: size_px,
+            pixels_per_point: ppp,
+        };
+        for ClippedPrimitive {
+            clip_rect,
+            primitive,
+        } in jobs
+        {
+            let sc = scissor(*clip_rect, ppp, size_px);
+            if sc[2] == 0 || sc[3] == 0 {
+                continue;
+            }
+            match primitive {
+                Primitive::Mesh(mesh) => {
+                    if mesh.indices.is_empty() {
+                        continue;
+                    }
+                    let base_vertex = vertices.len() as i32;
+                    let first = indices.len() as u32;
+                    vertices.extend(mesh.vertices.iter().map(|v| GpuVertex {
+                        pos: [v.pos.x, v.pos.y],
+                        uv: [v.uv.x, v.uv.y],
+                        color: u32::from_le_bytes(v.color.to_array()),
+                    }));
+                    indices.extend_from_slice(&mesh.indices);
+                    self.draws.push(Draw::Mesh {
+                        scissor: sc,
+                        texture: mesh.texture_id,
+                        indices: first..indices.len() as u32,
+                        base_vertex,
+                    });
+                }
+                Primitive::Callback(cb) => {
+                    let Some(scene) = cb.callback.downcast_ref::<SceneCallback>() else {
+                        continue;
+                    };
+                    let r = cb.rect;
+                    let viewport = [
+                        r.min.x * ppp,
+                        r.min.y * ppp,
+                        r.width() * ppp,
+                        r.height() * ppp,
+                    ];
+                    if viewport[2] < 1.0 || viewport[3] < 1.0 {
+                        continue;
+                    }
+                    extra.extend(scene.prepare(device, queue, &screen, encoder, resources));
+                    self.draws.push(Draw::Scene {
+                        scissor: sc,
+                        viewport,
+                        rect: r,
+                        clip: *clip_rect,
+                        pixels_per_point: ppp,
+                        size_px,
+                        callback: cb.callback.clone(),
+                    });
+                }
+            }
+        }
+        let vertex_bytes: &[u8] = bytemuck::cast_slice(&vertices);
+        if vertex_bytes.len() as u64 > self.vertex_buffer.size() {
+            self.vertex_buffer = buffer(
+                device,
+                "egui mesh vertices",
+                wgpu::BufferUsages::VERTEX,
+                vertex_bytes.len() as u64,
+            );
+        }
+        let index_bytes: &[u8] = bytemuck::cast_slice(&indices);
+        if index_bytes.len() as u64 > self.index_buffer.size() {
+            self.index_buffer = buffer(
+                device,
+                "egui mesh indices",
+                wgpu::BufferUsages::INDEX,
+                index_bytes.len() as u64,
+            );
+        }
+        if !vertex_bytes.is_empty() {
+            queue.write_buffer(&self.vertex_buffer, 0, vertex_bytes);
+        }
+        if !index_bytes.is_empty() {
+            queue.write_buffer(&self.index_buffer, 0, index_bytes);
+        }
+        extra
+    }
+
+    /// Paints the prepared frame into `pass` (a target of the prepared size).
+    pub fn paint(
+        &self,
+        pass: &mut wgpu::RenderPass<'static>,
+        size_px: [u32; 2],
+        resources: &egui_wgpu::CallbackResources,
+    ) {
+        let full = [0.0, 0.0, size_px[0] as f32, size_px[1] as f32];
+        let mut bound = false;
+        for draw in &self.draws {
+            match draw {
+                Draw::Mesh {
+                    scissor,
+                    texture,
+                    indices,
+                    base_vertex,
+                } => {
+                    let Some(entry) = self.textures.get(texture) else {
+                        continue;
+                    };
+                    if !bound {
+                        pass.set_viewport(full[0], full[1], full[2], full[3], 0.0, 1.0);
+                        pass.set_pipeline(&self.pipeline);
+                        pass.set_bind_group(0, &self.globals_bind_group, &[]);
+                        pass.set_vertex_buffer(0, self.vertex_buffer.slice(..));
+                        pass.set_index_buffer(
+                            self.index_buffer.slice(..),
+                            wgpu::IndexFormat::Uint32,
+                        );
+                        bound = true;
+                    }
+                    pass.set_scissor_rect(scissor[0], scissor[1], scissor[2], scissor[3]);
+                    pass.set_bind_group(1, &entry.bind_group, &[]);
+                    pass.draw_indexed(indices.clone(), *base_vertex, 0..1);
+                }
+                Draw::Scene {
+                    scissor,
+                    viewport,
+                    rect,
+                    clip,
+                    pixels_per_point,
+                    size_px,
+                    callback,
+                } => {
+                    let Some(scene) = callback.downcast_ref::<SceneCallback>() else {
+                        continue;
+                    };
+                    pass.set_viewport(viewport[0], viewport[1], viewport[2], viewport[3], 0.0, 1.0);
+                    pass.set_scissor_rect(scissor[0], scissor[1], scissor[2], scissor[3]);
+                    let info = egui::PaintCallbackInfo {
+                        viewport: *rect,
+                        clip_rect: *clip,
+                        pixels_per_point: *pixels_per_point,
+                        screen_size_px: *size_px,
+                    };
+                    scene.paint(info, pass, resources);
+                    // The scene bound its own pipeline and buffers.
+                    bound = false;
+                }
+            }
+        }
+    }
+}
+
+/// Context data key under which a context records that [`EguiMeshPainter`] paints it (then 3D
+/// views emit their [`SceneCallback`] directly instead of wrapping it for egui_wgpu).
+pub fn painted_by_mesh_painter_id() -> egui::Id {
+    egui::Id::unique("quadsim egui mesh painter")
+}
+
+/// Whether `ctx` is painted by [`EguiMeshPainter`] (see [`painted_by_mesh_painter_id`]).
+pub fn painted_by_mesh_painter(ctx: &egui::Context) -> bool {
+    ctx.data(|d| d.get_temp::<bool>(painted_by_mesh_painter_id()))
+        .unwrap_or(false)
+}
+
+/// An egui_wgpu paint callback that paints another context's tessellated output with the
+/// [`EguiMeshPainter`] stored in the callback resources.
+pub struct NestedPaint {
+    /// The inner context's meshes.
+    pub jobs: Vec<ClippedPrimitive>,
+    /// Its texture changes.
+    pub textures_delta: TexturesDelta,
+    /// Its pixels per point.
+    pub pixels_per_point: f32,
+}
+
+impl Drop for NestedPaint {
+    fn drop(&mut self) {
+        // Applied in `prepare` (egui asserts that every delta is handled).
+        self.textures_delta.clear();
+    }
+}
+
+impl CallbackTrait for NestedPaint {
+    fn prepare(
+        &self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        screen_descriptor: &egui_wgpu::ScreenDescriptor,
+        egui_encoder: &mut wgpu::CommandEncoder,
+        callback_resources: &mut egui_wgpu::CallbackResources,
+    ) -> Vec<wgpu::CommandBuffer> {
+        // Out of the map while it prepares, so the 3D views can use theirs.
+        let Some(mut painter) = callback_resources.remove::<EguiMeshPainter>() else {
+            return Vec::new();
+        };
+        painter.update_textures(device, queue, &self.textures_delta);
+        let extra = painter.prepare(
+            device,
+            queue,
+            egui_encoder,
+            &self.jobs,
+            screen_descriptor.size_in_pixels,
+            self.pixels_per_point,
+            callback_resources,
+        );
+        callback_resources.insert(painter);
+        extra
+    }
+
+    fn paint(
+        &self,
+        info: egui::PaintCallbackInfo,
+        render_pass: &mut wgpu::RenderPass<'static>,
+        callback_resources: &egui_wgpu::CallbackResources,
+    ) {
+        if let Some(painter) = callback_resources.get::<EguiMeshPainter>() {
+            painter.paint(render_pass, info.screen_size_px, callback_resources);
+        }
+    }
+}

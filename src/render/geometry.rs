@@ -104,7 +104,7 @@ impl Projector {
 }
 
 /// Points of a polyline closer than this on screen to the last kept one are skipped.
-const MIN_SEGMENT_PX: f32 = 1.5;
+const MIN_SEGMENT_PX: f32 = 3.0;
 
 impl Layer {
     /// A polyline with one colour per point (or `colors` empty: `color` everywhere). With a

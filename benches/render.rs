@@ -97,6 +97,27 @@ fn app_frames(gpu: &GpuContext) {
     app.run_to(35.0);
     let size = [1280.0, 720.0];
     {
+        // The 3D view alone, at about its size in the layout.
+        let mut scene = OffscreenScene::new(gpu);
+        let mut ms: Vec<f64> = (0..23)
+            .map(|_| {
+                let start = Instant::now();
+                let frame = app.scene_frame();
+                let camera = OrbitCamera::fitted(&frame.bounds());
+                if let Err(e) = scene.render(gpu, &frame, &camera, 330, 380) {
+                    panic!("render failed: {e}");
+                }
+                start.elapsed().as_secs_f64() * 1e3
+            })
+            .skip(3)
+            .collect();
+        ms.sort_by(f64::total_cmp);
+        println!(
+            "app frame: the 3D view alone (330x380, frame built + rendered + read back): median {:.1} ms",
+            ms[ms.len() / 2]
+        );
+    }
+    {
         // The CPU part alone: build and tessellate the interface (no painting).
         let ctx = egui::Context::default();
         ctx.set_theme(egui::Theme::Dark);

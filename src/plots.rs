@@ -91,8 +91,35 @@ fn index_range(rec: &Recording, window: (f64, f64)) -> std::ops::Range<usize> {
 }
 
 /// `(t, f(sample))` over `range`, thinned to at most `max_points` by keeping the minimum and
-/// maximum of each bucket in time order. Non-finite values are left out.
+/// maximum of each bucket in time order; inside a run of equal values only its ends are kept
+/// (the line is the same, with fewer vertices: frozen weights are flat). Non-finite values are
+/// left out.
 pub fn decimated_series(
+    rec: &Recording,
+    range: std::ops::Range<usize>,
+    max_points: usize,
+    f: impl Fn(&Sample) -> f64,
+) -> Vec<[f64; 2]> {
+    drop_flat_interiors(min_max_series(rec, range, max_points, f))
+}
+
+/// Removes the points that lie inside a horizontal run (same value as both neighbours).
+fn drop_flat_interiors(points: Vec<[f64; 2]>) -> Vec<[f64; 2]> {
+    if points.len() < 3 {
+        return points;
+    }
+    let mut out = Vec::with_capacity(points.len());
+    out.push(points[0]);
+    for w in points.windows(3) {
+        if !(w[0][1] == w[1][1] && w[1][1] == w[2][1]) {
+            out.push(w[1]);
+        }
+    }
+    out.push(points[points.len() - 1]);
+    out
+}
+
+fn min_max_series(
     rec: &Recording,
     range: std::ops::Range<usize>,
     max_points: usize,
@@ -490,6 +517,24 @@ mod tests {
                 })
                 .collect(),
         }
+    }
+
+    #[test]
+    fn flat_runs_keep_only_their_ends() {
+        let pts = vec![
+            [0.0, 1.0],
+            [1.0, 1.0],
+            [2.0, 1.0],
+            [3.0, 2.0],
+            [4.0, 2.0],
+            [5.0, 2.0],
+        ];
+        assert_eq!(
+            drop_flat_interiors(pts),
+            vec![[0.0, 1.0], [2.0, 1.0], [3.0, 2.0], [5.0, 2.0]]
+        );
+        let short = vec![[0.0, 1.0], [1.0, 1.0]];
+        assert_eq!(drop_flat_interiors(short.clone()), short);
     }
 
     #[test]

@@ -215,7 +215,12 @@ fn plot_signals(
     let window = time_window(rec, opts);
     let mut plot = Plot::new(id).height(opts.height);
     if opts.show_legend {
-        plot = plot.legend(Legend::default());
+        // Small text, in the order the lines are drawn (W_c2[10] after W_c2[9], not after [1]).
+        plot = plot.legend(
+            Legend::default()
+                .text_style(egui::TextStyle::Small)
+                .follow_insertion_order(true),
+        );
     }
     let mut plot = plot.x_axis_label("t [s]").y_axis_label(y_label);
     if let Some(group) = opts.link_group {
@@ -279,7 +284,8 @@ pub fn position_critic_weights_plot_ui(ui: &mut egui::Ui, rec: &Recording, opts:
             if let Some(w) = targets {
                 for (k, v) in w.iter().enumerate().filter(|(_, v)| v.is_finite()) {
                     plot_ui.hline(
-                        HLine::new(format!("W_c1*[{k}] (Riccati)"), *v)
+                        // One legend entry for all nine targets (each in its weight's colour).
+                        HLine::new("W_c1* (Riccati, dashed)", *v)
                             .color(color(k))
                             .style(LineStyle::dashed_dense())
                             .width(1.0),

@@ -1,9 +1,11 @@
 #!/usr/bin/env bash
 # Smoke test of the real window: start `quadsim gui` under Xvfb (software Vulkan), render 30 frames
-# while the simulation plays, save a screenshot of the window, exit, and check the PNG.
+# while the simulation plays, save a screenshot of the window, exit, and check the PNG. Then start it
+# paused, press Space in the window (xdotool) and check that the simulation ran: the window's input
+# reaches the app (which runs in an inner egui context, src/app/nested.rs).
 #
 # Needs: apt-get install -y xvfb xauth libxkbcommon-x11-0 libxcursor1 libxi6 libx11-xcb1 \
-#                           mesa-vulkan-drivers libvulkan1
+#                           mesa-vulkan-drivers libvulkan1 xdotool
 # Usage: scripts/gui-smoke.sh [path/to/quadsim] [out.png]
 set -euo pipefail
 
@@ -15,7 +17,7 @@ if [ ! -x "$bin" ]; then
     echo "gui-smoke: no quadsim binary at $bin (build it with cargo build first)" >&2
     exit 1
 fi
-for tool in xvfb-run python3; do
+for tool in xvfb-run python3 xdotool; do
     command -v "$tool" >/dev/null || { echo "gui-smoke: $tool is missing" >&2; exit 1; }
 done
 
@@ -47,4 +49,29 @@ raw = zlib.decompress(idat)
 distinct = len(set(raw[i:i + 3] for i in range(1, min(len(raw), 4 * w * 200), 7)))
 assert distinct > 20, f"{path}: looks blank ({distinct} distinct colours sampled)"
 print(f"gui-smoke: OK, {path} is {w}x{h} with {distinct} distinct colours sampled")
+PY
+
+# Input: paused at start; Space (the play shortcut) pressed once the window is up.
+cat > "$XDG_RUNTIME_DIR/gui-smoke-input.sh" <<'SH'
+#!/usr/bin/env bash
+set -euo pipefail
+"$1" gui paper-tracking --frames 400 > "$2" 2>&1 &
+app=$!
+window=$(xdotool search --sync --name "quadsim" | head -n 1)
+sleep 1
+xdotool windowfocus --sync "$window" || true
+xdotool key --window "$window" space
+wait "$app"
+SH
+chmod +x "$XDG_RUNTIME_DIR/gui-smoke-input.sh"
+log="$(mktemp)"
+timeout 120 xvfb-run -a -s "-screen 0 1280x800x24" "$XDG_RUNTIME_DIR/gui-smoke-input.sh" "$bin" "$log"
+python3 - "$log" <<'PY'
+import re, sys
+text = open(sys.argv[1]).read()
+m = re.search(r"sim t = ([0-9.]+) s", text)
+assert m, f"gui-smoke: no frame summary in the output:\n{text}"
+t = float(m.group(1))
+assert t > 0.0, f"gui-smoke: Space did not start the simulation (sim t = {t})"
+print(f"gui-smoke: OK, Space started the simulation (sim t = {t:.2f} s after 400 frames)")
 PY

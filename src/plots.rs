@@ -103,6 +103,54 @@ pub fn decimated_series(
     drop_flat_interiors(min_max_series(rec, range, max_points, f))
 }
 
+/// Ramer–Douglas–Peucker: the subset of `points` that stays within `tolerance_px` of the line
+/// through all of them, measured on a screen where a unit of x and y spans `scale` pixels (ends
+/// always kept). With a non-finite or non-positive scale the points are returned unchanged.
+pub fn simplify_polyline(points: &[[f64; 2]], scale: [f64; 2], tolerance_px: f64) -> Vec<[f64; 2]> {
+    let n = points.len();
+    if n < 3 || !scale.iter().all(|s| s.is_finite() && *s > 0.0) {
+        return points.to_vec();
+    }
+    let px = |p: [f64; 2]| [p[0] * scale[0], p[1] * scale[1]];
+    let tol2 = tolerance_px * tolerance_px;
+    let mut keep = vec![false; n];
+    keep[0] = true;
+    keep[n - 1] = true;
+    let mut stack = vec![(0, n - 1)];
+    while let Some((a, b)) = stack.pop() {
+        if b <= a + 1 {
+            continue;
+        }
+        let (pa, pb) = (px(points[a]), px(points[b]));
+        let d = [pb[0] - pa[0], pb[1] - pa[1]];
+        let len2 = d[0] * d[0] + d[1] * d[1];
+        let mut worst = (0.0, a);
+        for (i, p) in points.iter().enumerate().take(b).skip(a + 1) {
+            let p = px(*p);
+            let v = [p[0] - pa[0], p[1] - pa[1]];
+            let dist2 = if len2 > 0.0 {
+                let cross = d[0] * v[1] - d[1] * v[0];
+                cross * cross / len2
+            } else {
+                v[0] * v[0] + v[1] * v[1]
+            };
+            if dist2 > worst.0 {
+                worst = (dist2, i);
+            }
+        }
+        if worst.0 > tol2 {
+            keep[worst.1] = true;
+            stack.push((a, worst.1));
+            stack.push((worst.1, b));
+        }
+    }
+    points
+        .iter()
+        .zip(keep)
+        .filter_map(|(p, k)| k.then_some(*p))
+        .collect()
+}
+
 /// Removes the points that lie inside a horizontal run (same value as both neighbours).
 fn drop_flat_interiors(points: Vec<[f64; 2]>) -> Vec<[f64; 2]> {
     if points.len() < 3 {
@@ -200,6 +248,9 @@ fn dotted<'f>(name: impl Into<String>, k: usize, get: impl Fn(&Sample) -> f64 + 
     }
 }
 
+/// A line's points `(t, value)`.
+type Series = Vec<[f64; 2]>;
+
 #[allow(clippy::too_many_arguments)] // one private helper behind the public `*_plot_ui` functions
 fn plot_signals(
     ui: &mut egui::Ui,
@@ -237,16 +288,47 @@ fn plot_signals(
         _ => None,
     };
     let max = opts.max_points;
+    let mut lines: Vec<(Series, Option<Series>)> = signals
+        .iter()
+        .map(|s| {
+            let main = decimated_series(rec, range.clone(), max, &s.get);
+            let ghost = match (s.ghosted, &ghost_range) {
+                (true, Some((g, r))) => Some(decimated_series(g, r.clone(), max, &s.get)),
+                _ => None,
+            };
+            (main, ghost)
+        })
+        .collect();
+    // Drop the vertices the plot cannot show: the lines are simplified to within a quarter pixel at
+    // an upper bound of the plot's pixels per unit (the whole width and height for the data's own
+    // ranges; the plot's axes, margins and extra items only make a unit smaller on screen).
+    if let Some((t0, t1)) = window {
+        let ppp = ui.ctx().pixels_per_point();
+        let (lo, hi) = lines
+            .iter()
+            .flat_map(|(m, g)| m.iter().chain(g.iter().flatten()))
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
+                (lo.min(p[1]), hi.max(p[1]))
+            });
+        let scale = [
+            f64::from(ui.available_width() * ppp) / (t1 - t0),
+            f64::from(opts.height * ppp) / (hi - lo),
+        ];
+        for (m, g) in &mut lines {
+            *m = simplify_polyline(m, scale, 0.25);
+            if let Some(g) = g {
+                *g = simplify_polyline(g, scale, 0.25);
+            }
+        }
+    }
     plot.show(ui, |plot_ui| {
-        for s in &signals {
-            let points = decimated_series(rec, range.clone(), max, &s.get);
+        for (s, (points, ghost)) in signals.iter().zip(lines) {
             plot_ui.line(
                 Line::new(s.name.clone(), points)
                     .color(s.color)
                     .style(s.style),
             );
-            if let (true, Some((g, r))) = (s.ghosted, &ghost_range) {
-                let points = decimated_series(g, r.clone(), max, &s.get);
+            if let Some(points) = ghost {
                 plot_ui.line(
                     // One legend entry for the whole ghost run.
                     Line::new("ghost run", points)
@@ -523,6 +605,39 @@ mod tests {
                 })
                 .collect(),
         }
+    }
+
+    #[test]
+    fn simplification_stays_within_tolerance_and_keeps_corners() {
+        // A sine sampled finely, on a 200 x 100 px screen.
+        let pts: Vec<[f64; 2]> = (0..=1000)
+            .map(|i| {
+                let t = f64::from(i) * 0.01;
+                [t, t.sin()]
+            })
+            .collect();
+        let scale = [200.0 / 10.0, 100.0 / 2.0];
+        let simple = simplify_polyline(&pts, scale, 0.25);
+        assert!(simple.len() < pts.len() / 5, "{} points kept", simple.len());
+        assert_eq!(simple.first(), pts.first());
+        assert_eq!(simple.last(), pts.last());
+        // Every original point lies within the tolerance (on screen) of the simplified segment
+        // that spans it.
+        let px = |p: [f64; 2]| [p[0] * scale[0], p[1] * scale[1]];
+        for p in &pts {
+            let k = simple
+                .partition_point(|q| q[0] <= p[0])
+                .clamp(1, simple.len() - 1);
+            let (a, b, q) = (px(simple[k - 1]), px(simple[k]), px(*p));
+            let d = [b[0] - a[0], b[1] - a[1]];
+            let cross = d[0] * (q[1] - a[1]) - d[1] * (q[0] - a[0]);
+            let dist = cross.abs() / (d[0] * d[0] + d[1] * d[1]).sqrt();
+            assert!(dist <= 0.25 + 1e-9, "{dist} px off at t = {}", p[0]);
+        }
+        // A spike survives.
+        let mut spiky = pts.clone();
+        spiky[500][1] += 0.5;
+        assert!(simplify_polyline(&spiky, scale, 0.25).contains(&spiky[500]));
     }
 
     #[test]

@@ -680,5 +680,9 @@ impl eframe::App for QuadsimApp {
         self.ui_state.max_speed = self.controls.max_speed;
         self.ui_state.window = self.controls.window;
         eframe::set_value(storage, eframe::APP_KEY, &self.ui_state);
+        #[cfg(not(target_arch = "wasm32"))]
+        if let Some(nested) = &self.nested {
+            nested.save(storage);
+        }
     }
 }

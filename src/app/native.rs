@@ -299,7 +299,7 @@ pub fn run_gui(args: &GuiArgs) -> Result<(), GuiError> {
             let mut app = QuadsimApp::from_creation_context(cc, scenario);
             app.clear_paints_panels = true;
             if let Some(rs) = cc.wgpu_render_state.as_ref() {
-                app.nested = super::nested::NestedUi::install(rs);
+                app.nested = super::nested::NestedUi::install(rs, cc.storage);
             }
             if a.ghost {
                 app.set_ghost(Some(GhostKind::ObserversToggled));

@@ -18,6 +18,9 @@ use crate::render::{EguiMeshPainter, NestedPaint, painted_by_mesh_painter_id};
 /// Environment variable that selects the native painter: `mesh` (default) or `egui_wgpu`.
 pub const PAINTER_ENV: &str = "QUADSIM_EGUI_PAINTER";
 
+/// Storage key of the inner context's egui memory.
+const MEMORY_KEY: &str = "quadsim_inner_egui_memory";
+
 /// The inner context of the native window.
 pub struct NestedUi {
     ctx: egui::Context,
@@ -26,7 +29,10 @@ pub struct NestedUi {
 impl NestedUi {
     /// Installs the painter in eframe's render state and creates the inner context (dark theme),
     /// unless `QUADSIM_EGUI_PAINTER=egui_wgpu` asks for egui_wgpu's painter (then `None`).
-    pub fn install(render_state: &egui_wgpu::RenderState) -> Option<Self> {
+    pub fn install(
+        render_state: &egui_wgpu::RenderState,
+        storage: Option<&dyn eframe::Storage>,
+    ) -> Option<Self> {
         match std::env::var(PAINTER_ENV).ok().as_deref().map(str::trim) {
             Some("egui_wgpu") => return None,
             Some("mesh") | Some("") | None => {}
@@ -42,8 +48,18 @@ impl NestedUi {
             .insert(painter);
         let ctx = egui::Context::default();
         ctx.set_theme(egui::Theme::Dark);
+        // What eframe remembers of its own context (open sections, scroll positions), for ours.
+        if let Some(memory) = storage.and_then(|s| eframe::get_value::<egui::Memory>(s, MEMORY_KEY))
+        {
+            ctx.memory_mut(|m| *m = memory);
+        }
         ctx.data_mut(|d| d.insert_temp(painted_by_mesh_painter_id(), true));
         Some(Self { ctx })
+    }
+
+    /// Stores the inner context's memory (open sections, scroll positions) for the next session.
+    pub fn save(&self, storage: &mut dyn eframe::Storage) {
+        eframe::set_value(storage, MEMORY_KEY, &self.ctx.memory(|m| m.clone()));
     }
 
     /// The inner context.

@@ -382,3 +382,28 @@ fn an_exported_recording_reopens_as_the_comparison() {
         h.state().notice
     );
 }
+
+#[test]
+fn ghost_with_the_pd_baseline_controller_runs_in_lockstep() {
+    let mut h = app("paper-tracking");
+    h.state_mut().ui_state.ghost_kind = quadsim::app::GhostKind::PdBaseline;
+    click(&mut h, "Compare");
+    assert_eq!(
+        h.state().ghost.as_ref().map(|g| g.sim.controller_name()),
+        Some("PD baseline")
+    );
+    click(&mut h, "max");
+    click(&mut h, "Play");
+    let mut frames = 0;
+    while h.state().time() < 5.0 && frames < 5000 {
+        h.run_steps(10);
+        frames += 10;
+    }
+    let app = h.state();
+    let g = app.ghost.as_ref().expect("comparison run on");
+    assert!(g.sim.failure().is_none(), "{:?}", g.sim.failure());
+    assert!((g.sim.time() - app.time()).abs() < 0.01);
+    // Its metrics are in the table beside the main run's.
+    assert_eq!(g.sim.metrics().controller, "PD baseline");
+    assert!(g.sim.recording().len() > 100);
+}

@@ -263,3 +263,28 @@ fn same_scenario_and_seed_give_bit_identical_recordings() {
         a.samples.last().map(|x| x.position)
     );
 }
+
+/// The PD baseline (no observers, no learning) flies the same helix under the same disturbances:
+/// it stays up, and the paper's controller with observers tracks it several times better.
+#[test]
+fn pd_baseline_tracks_the_helix_worse_than_the_paper_controller() {
+    use quadsim::control::baseline::{PdController, PdGains};
+    let s = Scenario::builtin("paper-tracking").expect("scenario");
+    let pd = PdController::new(&s.vehicle, PdGains::default(), &s.controller.command_filter);
+    let mut sim = Simulation::with_controller(&s, Box::new(pd));
+    sim.run_to_end(|_| {})
+        .expect("the PD baseline stays within the limits");
+    let baseline = sim.metrics();
+    let adp = tracking(true);
+    let norm = |v: [f64; 3]| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+    let ratio = norm(baseline.position_rms_steady) / norm(adp.position_rms_steady);
+    println!(
+        "PD baseline steady RMS {:?} m, max norm {:.3} m; ADP + observers {:?} m; ratio {ratio:.1}",
+        baseline.position_rms_steady,
+        baseline.position_error_norm_max_steady,
+        adp.position_rms_steady
+    );
+    assert_eq!(baseline.controller, "PD baseline");
+    assert!(baseline.position_error_norm_max_steady < 1.0);
+    assert!(ratio > 3.0, "ratio only {ratio}");
+}

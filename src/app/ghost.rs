@@ -5,6 +5,8 @@ use eframe::egui;
 use serde::{Deserialize, Serialize};
 
 use super::QuadsimApp;
+use crate::control::Controller;
+use crate::control::baseline::{PdController, PdGains};
 use crate::scenario::Scenario;
 use crate::sim::{SimError, Simulation};
 
@@ -20,6 +22,9 @@ pub enum GhostKind {
     RScaled(f64),
     /// Every learning rate (alpha_1, alpha_2 of both critics) scaled by this factor.
     RatesScaled(f64),
+    /// The classical PD baseline ([`crate::control::baseline::PdController`]) instead of the
+    /// paper's controller: no observers, no critics.
+    PdBaseline,
 }
 
 impl GhostKind {
@@ -30,6 +35,7 @@ impl GhostKind {
             GhostKind::QScaled(k) => format!("Q ×{k}"),
             GhostKind::RScaled(k) => format!("R ×{k}"),
             GhostKind::RatesScaled(k) => format!("learning rates ×{k}"),
+            GhostKind::PdBaseline => "PD baseline controller".into(),
         }
     }
 
@@ -55,14 +61,28 @@ impl GhostKind {
                     critic.alpha_2 *= k;
                 }
             }
+            // The scenario is the same; the controller differs (see `GhostRun`).
+            GhostKind::PdBaseline => {}
         }
         s.name = format!("{} ({})", main.name, self.label());
         s
     }
 
+    /// The controller that replaces the paper's for this comparison, if it does.
+    fn baseline_controller(&self, scenario: &Scenario) -> Option<Box<dyn Controller>> {
+        match self {
+            GhostKind::PdBaseline => Some(Box::new(PdController::new(
+                &scenario.vehicle,
+                PdGains::default(),
+                &scenario.controller.command_filter,
+            ))),
+            _ => None,
+        }
+    }
+
     fn factor(&self) -> Option<f64> {
         match *self {
-            GhostKind::ObserversToggled => None,
+            GhostKind::ObserversToggled | GhostKind::PdBaseline => None,
             GhostKind::QScaled(k) | GhostKind::RScaled(k) | GhostKind::RatesScaled(k) => Some(k),
         }
     }
@@ -70,6 +90,7 @@ impl GhostKind {
     fn with_factor(&self, k: f64) -> Self {
         match self {
             GhostKind::ObserversToggled => GhostKind::ObserversToggled,
+            GhostKind::PdBaseline => GhostKind::PdBaseline,
             GhostKind::QScaled(_) => GhostKind::QScaled(k),
             GhostKind::RScaled(_) => GhostKind::RScaled(k),
             GhostKind::RatesScaled(_) => GhostKind::RatesScaled(k),
@@ -91,7 +112,13 @@ impl GhostRun {
     /// A comparison run of `kind` against `main`, from t = 0.
     pub fn new(kind: GhostKind, main: &Scenario) -> Result<Self, SimError> {
         let scenario = kind.apply(main);
-        let sim = Simulation::new(&scenario)?;
+        let sim = match kind.baseline_controller(&scenario) {
+            Some(controller) => {
+                scenario.validate()?;
+                Simulation::with_controller(&scenario, controller)
+            }
+            None => Simulation::new(&scenario)?,
+        };
         Ok(Self {
             kind,
             scenario,
@@ -109,7 +136,11 @@ impl GhostRun {
     /// Follows a live change of the main scenario (keeping its own difference).
     pub fn apply_live(&mut self, main: &Scenario) {
         let scenario = self.kind.apply(main);
-        if scenario.validate().is_ok() && self.sim.apply_live(&scenario).is_ok() {
+        let applied = match self.kind.baseline_controller(&scenario) {
+            Some(controller) => self.sim.apply_live_with(&scenario, controller),
+            None => self.sim.apply_live(&scenario),
+        };
+        if applied.is_ok() {
             self.scenario = scenario;
         }
     }
@@ -137,6 +168,7 @@ impl QuadsimApp {
                     GhostKind::QScaled(k),
                     GhostKind::RScaled(k),
                     GhostKind::RatesScaled(k),
+                    GhostKind::PdBaseline,
                 ] {
                     let same = std::mem::discriminant(&kind) == std::mem::discriminant(&current);
                     if ui.selectable_label(same, kind.label()).clicked() {

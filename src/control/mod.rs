@@ -3,6 +3,7 @@
 
 pub mod adp;
 pub mod attitude;
+pub mod baseline;
 pub mod basis;
 pub mod command_filter;
 pub mod critic;

@@ -286,7 +286,6 @@ impl Simulation {
     /// a reset ([`Scenario::fields_needing_reset`]).
     pub fn apply_live(&mut self, scenario: &Scenario) -> Result<Vec<&'static str>, SimError> {
         scenario.validate()?;
-        let pending = self.scenario.fields_needing_reset(scenario);
         let controller =
             AdpController::new(&scenario.vehicle, &scenario.controller, None, scenario.seed)
                 .map_err(|e| ScenarioError::Invalid {
@@ -294,8 +293,20 @@ impl Simulation {
                     value: String::new(),
                     reason: e.to_string(),
                 })?;
+        self.apply_live_with(scenario, Box::new(controller))
+    }
+
+    /// [`Simulation::apply_live`] with another controller (built for `scenario`) in place of the
+    /// paper's; its state carries over as it is.
+    pub fn apply_live_with(
+        &mut self,
+        scenario: &Scenario,
+        controller: Box<dyn Controller>,
+    ) -> Result<Vec<&'static str>, SimError> {
+        scenario.validate()?;
+        let pending = self.scenario.fields_needing_reset(scenario);
         let ctrl = self.ctrl;
-        self.controller = Box::new(controller);
+        self.controller = controller;
         self.ctrl = ctrl;
         self.vehicle = scenario.vehicle.clone();
         self.reference = scenario.reference.clone();

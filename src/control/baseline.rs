@@ -1,0 +1,167 @@
+//! A classical baseline: cascaded PD with model feed-forward, no disturbance observers and no
+//! learning. It shares the paper's steady-state inputs (eqs. 72, 86), attitude resolution
+//! (eqs. 79–82), command filter and desired body rates (eq. 85), and replaces the critics' optimal
+//! feedback (eqs. 75, 89) by fixed PD gains, so a comparison with it shows what the ADP feedback
+//! and the observers add. It plugs into the closed loop through [`Controller`].
+
+use nalgebra::Vector3;
+
+use super::attitude::{
+    RollExtraction, desired_body_rates, resolve_attitude, steady_state_force, steady_state_torque,
+};
+use super::command_filter::CommandFilter;
+use super::{ControlInput, ControlOutput, Controller, ControllerState};
+use crate::model::{Vehicle, Wrench};
+
+/// Gains of the PD baseline, as natural frequencies and damping ratios of the error dynamics.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PdGains {
+    /// Position loop natural frequency, rad/s.
+    pub position_frequency: f64,
+    /// Position loop damping ratio.
+    pub position_damping: f64,
+    /// Attitude loop natural frequency, rad/s.
+    pub attitude_frequency: f64,
+    /// Attitude loop damping ratio.
+    pub attitude_damping: f64,
+}
+
+impl Default for PdGains {
+    /// A position loop at 2 rad/s and an attitude loop at 15 rad/s, both near critical damping:
+    /// the bandwidth separation of a usual cascade, and about the closed-loop bandwidths the
+    /// paper's learned weights give.
+    fn default() -> Self {
+        Self {
+            position_frequency: 2.0,
+            position_damping: 1.0,
+            attitude_frequency: 15.0,
+            attitude_damping: 0.9,
+        }
+    }
+}
+
+/// Layout of the PD controller's state: the roll/pitch command filter (value, rate each).
+mod layout {
+    pub const ROLL_FILTER: usize = 0;
+    pub const PITCH_FILTER: usize = 2;
+    pub const END: usize = 4;
+}
+
+/// The cascaded PD baseline.
+#[derive(Clone, Debug)]
+pub struct PdController {
+    vehicle: Vehicle,
+    gains: PdGains,
+    filter: CommandFilter,
+    max_tilt: f64,
+}
+
+impl PdController {
+    /// The baseline for `vehicle` with `gains`, using the ADP controller's command filter settings
+    /// (natural frequency, damping, tilt limit) so that both resolve the attitude alike.
+    pub fn new(
+        vehicle: &Vehicle,
+        gains: PdGains,
+        filter: &super::adp::CommandFilterConfig,
+    ) -> Self {
+        Self {
+            vehicle: vehicle.clone(),
+            gains,
+            filter: CommandFilter {
+                natural_frequency: filter.natural_frequency,
+                damping: filter.damping,
+            },
+            max_tilt: filter.max_tilt,
+        }
+    }
+}
+
+impl Controller for PdController {
+    fn name(&self) -> &str {
+        "PD baseline"
+    }
+
+    fn initial_state(&self) -> ControllerState {
+        ControllerState::zeros()
+    }
+
+    fn active_state_len(&self) -> usize {
+        layout::END
+    }
+
+    fn evaluate(&self, input: &ControlInput<'_>, xc: &ControllerState, out: &mut ControlOutput) {
+        let v = &self.vehicle;
+        let x = input.state;
+        let r = input.reference;
+        let xs = xc.as_slice();
+        let g = &self.gains;
+
+        // Position: F = F_d (eq. 72) + m (-kp e_p - kd e_v).
+        let ep = x.position - r.position;
+        let ev = x.velocity - r.velocity;
+        let (kp, kd) = (
+            g.position_frequency * g.position_frequency,
+            2.0 * g.position_damping * g.position_frequency,
+        );
+        let force =
+            steady_state_force(v, &r.velocity, &r.acceleration) - (ep * kp + ev * kd) * v.mass;
+
+        // Attitude resolution (eqs. 79-82) and the command filter, as the ADP controller does.
+        let trig = input.trig;
+        let resolved =
+            resolve_attitude(v, &force, trig, RollExtraction::DesiredPitch, self.max_tilt);
+        let roll_acc = self.filter.acceleration(
+            xs[layout::ROLL_FILTER],
+            xs[layout::ROLL_FILTER + 1],
+            resolved.roll,
+        );
+        let pitch_acc = self.filter.acceleration(
+            xs[layout::PITCH_FILTER],
+            xs[layout::PITCH_FILTER + 1],
+            resolved.pitch,
+        );
+        let sd = out.state_dot.as_mut_slice();
+        sd.iter_mut().for_each(|d| *d = 0.0);
+        sd[layout::ROLL_FILTER] = xs[layout::ROLL_FILTER + 1];
+        sd[layout::ROLL_FILTER + 1] = roll_acc;
+        sd[layout::PITCH_FILTER] = xs[layout::PITCH_FILTER + 1];
+        sd[layout::PITCH_FILTER + 1] = pitch_acc;
+        let att_d = Vector3::new(xs[layout::ROLL_FILTER], xs[layout::PITCH_FILTER], r.yaw);
+        let att_d_rate = Vector3::new(
+            xs[layout::ROLL_FILTER + 1],
+            xs[layout::PITCH_FILTER + 1],
+            r.yaw_rate,
+        );
+        let att_d_acc = Vector3::new(roll_acc, pitch_acc, r.yaw_accel);
+
+        // Attitude: tau = tau_d (eq. 86) + I (-kp e_Theta - kd e_omega).
+        let (rates_d, rates_d_dot) = desired_body_rates(&att_d, &att_d_rate, &att_d_acc); // eq. 85
+        let torque_d = steady_state_torque(v, &rates_d, &rates_d_dot);
+        let ea = x.attitude - att_d;
+        let ew = x.body_rates - rates_d;
+        let (ka, kw) = (
+            g.attitude_frequency * g.attitude_frequency,
+            2.0 * g.attitude_damping * g.attitude_frequency,
+        );
+        let mut torque = torque_d;
+        for k in 0..3 {
+            torque[k] -= v.inertia[k] * (ka * ea[k] + kw * ew[k]);
+        }
+
+        out.pwm_cmd = v.pwm_from_wrench(&Wrench {
+            thrust: resolved.thrust,
+            torque,
+        });
+        out.actuation = input.actuator.apply(&out.pwm_cmd);
+
+        if !input.telemetry {
+            return;
+        }
+        let t = &mut out.telemetry;
+        *t = Default::default();
+        t.attitude_ref = att_d;
+        t.body_rates_ref = rates_d;
+        t.e1 = [ep[0], ep[1], ep[2], ev[0], ev[1], ev[2]];
+        t.e2 = [ea[0], ea[1], ea[2], ew[0], ew[1], ew[2]];
+    }
+}

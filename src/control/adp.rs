@@ -41,6 +41,7 @@ pub mod layout {
     pub const W_C2: usize = W_C1 + super::POSITION_BASIS_LEN;
     /// One past the last used entry.
     pub const END: usize = W_C2 + super::ATTITUDE_BASIS_LEN;
+    const _: () = assert!(END <= crate::control::CONTROLLER_STATE_DIM);
 }
 
 /// How a critic's weights start.

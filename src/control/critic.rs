@@ -180,13 +180,19 @@ impl<const N: usize> CriticSettings<N> {
             let norm = sigma_sq + 1.0;
             let gain = self.alpha_1 * hjb_residual / (norm * norm);
             // The stabilising term alpha_2 / 2 Pi nabla phi_c Xi nabla J.
-            let stab = if pi { 0.5 * self.alpha_2 } else { 0.0 };
-            let phi_xi = basis.gradient_times(&grads, &xi_grad_j);
             let floor = self.weight_floor.unwrap_or(f64::NEG_INFINITY);
-            for (((s, p), wk), d) in sigma.iter().zip(&phi_xi).zip(w).zip(w_dot.iter_mut()) {
-                let v = -gain * s + stab * p;
-                // The projection: a weight at the floor may not decrease further.
-                *d = if *wk <= floor && v < 0.0 { 0.0 } else { v };
+            // The projection: a weight at the floor may not decrease further.
+            let project = |v: f64, wk: f64| if wk <= floor && v < 0.0 { 0.0 } else { v };
+            if pi {
+                let stab = 0.5 * self.alpha_2;
+                let phi_xi = basis.gradient_times(&grads, &xi_grad_j);
+                for (((s, p), wk), d) in sigma.iter().zip(&phi_xi).zip(w).zip(w_dot.iter_mut()) {
+                    *d = project(-gain * s + stab * p, *wk);
+                }
+            } else {
+                for ((s, wk), d) in sigma.iter().zip(w).zip(w_dot.iter_mut()) {
+                    *d = project(-gain * s, *wk);
+                }
             }
         } else {
             w_dot.iter_mut().for_each(|d| *d = 0.0);

@@ -17,8 +17,9 @@ use crate::model::{AttitudeTrig, RigidBodyState, Vehicle, Wrench, saturate_pwm};
 use crate::reference::ReferenceSample;
 use crate::telemetry::{ATTITUDE_BASIS_LEN, POSITION_BASIS_LEN};
 
-/// Size of the controller's continuous state (observer auxiliaries, filters, critic weights).
-pub const CONTROLLER_STATE_DIM: usize = 64;
+/// Size of the controller's continuous state (observer auxiliaries, filters, critic weights): what
+/// the paper's controller uses (`adp::layout::END`); a controller needing more raises it.
+pub const CONTROLLER_STATE_DIM: usize = 52;
 /// The controller's continuous state, integrated together with the plant.
 pub type ControllerState = SVector<f64, CONTROLLER_STATE_DIM>;
 

@@ -154,7 +154,7 @@ pub struct FiguresArgs {
 #[derive(Args, Debug)]
 pub struct BenchArgs {
     /// Repetitions of each case (the best is reported).
-    #[arg(long, default_value_t = 3)]
+    #[arg(long, default_value_t = 5)]
     pub repeat: u32,
 }
 

@@ -33,8 +33,8 @@ pub mod layout {
     pub const Z2: usize = 3;
     /// Command filter of roll: value, rate.
     pub const ROLL_FILTER: usize = 6;
-    /// Command filter of pitch: value, rate.
-    pub const PITCH_FILTER: usize = 8;
+    /// Command filter of pitch: value, rate (right after roll's).
+    pub const PITCH_FILTER: usize = ROLL_FILTER + 2;
     /// W_c1.
     pub const W_C1: usize = 10;
     /// W_c2.
@@ -556,27 +556,14 @@ impl Controller for AdpController {
         // --- Attitude resolution (Section 4.2) ---
         let trig = input.trig;
         let resolved = resolve_attitude(v, &force, trig, self.roll_extraction, self.max_tilt);
-        let roll_acc = self.filter.acceleration(
-            xs[layout::ROLL_FILTER],
-            xs[layout::ROLL_FILTER + 1],
-            resolved.roll,
+        // Roll and pitch filter states are adjacent in the layout.
+        let filtered = self.filter.roll_pitch(
+            &xs[layout::ROLL_FILTER..layout::PITCH_FILTER + 2],
+            [resolved.roll, resolved.pitch],
+            [r.yaw, r.yaw_rate, r.yaw_accel],
+            &mut sd[layout::ROLL_FILTER..layout::PITCH_FILTER + 2],
         );
-        let pitch_acc = self.filter.acceleration(
-            xs[layout::PITCH_FILTER],
-            xs[layout::PITCH_FILTER + 1],
-            resolved.pitch,
-        );
-        sd[layout::ROLL_FILTER] = xs[layout::ROLL_FILTER + 1];
-        sd[layout::ROLL_FILTER + 1] = roll_acc;
-        sd[layout::PITCH_FILTER] = xs[layout::PITCH_FILTER + 1];
-        sd[layout::PITCH_FILTER + 1] = pitch_acc;
-        let att_d = Vector3::new(xs[layout::ROLL_FILTER], xs[layout::PITCH_FILTER], r.yaw);
-        let att_d_rate = Vector3::new(
-            xs[layout::ROLL_FILTER + 1],
-            xs[layout::PITCH_FILTER + 1],
-            r.yaw_rate,
-        );
-        let att_d_acc = Vector3::new(roll_acc, pitch_acc, r.yaw_accel);
+        let (att_d, att_d_rate, att_d_acc) = (filtered.attitude, filtered.rate, filtered.accel);
 
         // --- Attitude subsystem (Section 4.3) ---
         let (rates_d, rates_d_dot) = desired_body_rates(&att_d, &att_d_rate, &att_d_acc); // eq. 85

@@ -4,8 +4,6 @@
 //! feedback (eqs. 75, 89) by fixed PD gains, so a comparison with it shows what the ADP feedback
 //! and the observers add. It plugs into the closed loop through [`Controller`].
 
-use nalgebra::Vector3;
-
 use super::attitude::{
     RollExtraction, desired_body_rates, resolve_attitude, steady_state_force, steady_state_torque,
 };
@@ -40,10 +38,9 @@ impl Default for PdGains {
     }
 }
 
-/// Layout of the PD controller's state: the roll/pitch command filter (value, rate each).
+/// Layout of the PD controller's state: the roll/pitch command filter
+/// `[phi_f, phi_f', theta_f, theta_f']` ([`CommandFilter::roll_pitch`]).
 mod layout {
-    pub const ROLL_FILTER: usize = 0;
-    pub const PITCH_FILTER: usize = 2;
     pub const END: usize = 4;
 }
 
@@ -110,29 +107,15 @@ impl Controller for PdController {
         let trig = input.trig;
         let resolved =
             resolve_attitude(v, &force, trig, RollExtraction::DesiredPitch, self.max_tilt);
-        let roll_acc = self.filter.acceleration(
-            xs[layout::ROLL_FILTER],
-            xs[layout::ROLL_FILTER + 1],
-            resolved.roll,
-        );
-        let pitch_acc = self.filter.acceleration(
-            xs[layout::PITCH_FILTER],
-            xs[layout::PITCH_FILTER + 1],
-            resolved.pitch,
-        );
         let sd = out.state_dot.as_mut_slice();
         sd.iter_mut().for_each(|d| *d = 0.0);
-        sd[layout::ROLL_FILTER] = xs[layout::ROLL_FILTER + 1];
-        sd[layout::ROLL_FILTER + 1] = roll_acc;
-        sd[layout::PITCH_FILTER] = xs[layout::PITCH_FILTER + 1];
-        sd[layout::PITCH_FILTER + 1] = pitch_acc;
-        let att_d = Vector3::new(xs[layout::ROLL_FILTER], xs[layout::PITCH_FILTER], r.yaw);
-        let att_d_rate = Vector3::new(
-            xs[layout::ROLL_FILTER + 1],
-            xs[layout::PITCH_FILTER + 1],
-            r.yaw_rate,
+        let filtered = self.filter.roll_pitch(
+            &xs[..layout::END],
+            [resolved.roll, resolved.pitch],
+            [r.yaw, r.yaw_rate, r.yaw_accel],
+            &mut sd[..layout::END],
         );
-        let att_d_acc = Vector3::new(roll_acc, pitch_acc, r.yaw_accel);
+        let (att_d, att_d_rate, att_d_acc) = (filtered.attitude, filtered.rate, filtered.accel);
 
         // Attitude: tau = tau_d (eq. 86) + I (-kp e_Theta - kd e_omega).
         let (rates_d, rates_d_dot) = desired_body_rates(&att_d, &att_d_rate, &att_d_acc); // eq. 85

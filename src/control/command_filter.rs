@@ -4,6 +4,19 @@
 //! A critically-damped-by-default second-order low-pass per channel:
 //! `x_f'' = w_n² (x_cmd - x_f) - 2 zeta w_n x_f'`. Its states are part of the closed loop's RK4.
 
+use nalgebra::Vector3;
+
+/// The desired attitude Theta_d with its first two derivatives.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FilteredAttitude {
+    /// Theta_d = [phi_d, theta_d, psi_d], rad.
+    pub attitude: Vector3<f64>,
+    /// Its rate, rad/s.
+    pub rate: Vector3<f64>,
+    /// Its acceleration, rad/s².
+    pub accel: Vector3<f64>,
+}
+
 /// Second-order command filter of one channel.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CommandFilter {
@@ -19,5 +32,28 @@ impl CommandFilter {
     pub fn acceleration(&self, value: f64, rate: f64, command: f64) -> f64 {
         let w = self.natural_frequency;
         w * w * (command - value) - 2.0 * self.damping * w * rate
+    }
+}
+
+impl CommandFilter {
+    /// Filters the roll and pitch commands (eq. 82's phi_d, theta_d) through two channels whose
+    /// states are `state = [phi_f, phi_f', theta_f, theta_f']`, writes their derivatives into
+    /// `state_dot` (same layout) and returns Theta_d with its derivatives, yaw `[psi_d, psi_d',
+    /// psi_d'']` taken from the reference as it is.
+    pub fn roll_pitch(
+        &self,
+        state: &[f64],
+        command: [f64; 2],
+        yaw: [f64; 3],
+        state_dot: &mut [f64],
+    ) -> FilteredAttitude {
+        let roll_acc = self.acceleration(state[0], state[1], command[0]);
+        let pitch_acc = self.acceleration(state[2], state[3], command[1]);
+        state_dot[..4].copy_from_slice(&[state[1], roll_acc, state[3], pitch_acc]);
+        FilteredAttitude {
+            attitude: Vector3::new(state[0], state[2], yaw[0]),
+            rate: Vector3::new(state[1], state[3], yaw[1]),
+            accel: Vector3::new(roll_acc, pitch_acc, yaw[2]),
+        }
     }
 }

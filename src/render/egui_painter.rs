@@ -19,7 +19,7 @@ use eframe::egui::epaint::{self, ClippedPrimitive, Primitive, TextureId, texture
 use eframe::egui_wgpu::{self, CallbackTrait};
 use eframe::wgpu;
 
-use super::callback::SceneCallback;
+use super::callback::{SceneCallback, texture_sampler_layout};
 
 /// One vertex as the shader reads it (egui's `Vertex`, in a layout this module fixes).
 #[repr(C)]
@@ -67,6 +67,9 @@ pub struct EguiMeshPainter {
     vertex_buffer: wgpu::Buffer,
     index_buffer: wgpu::Buffer,
     draws: Vec<Draw>,
+    /// The frame's vertices and indices before upload (kept to reuse their allocations).
+    vertices: Vec<GpuVertex>,
+    indices: Vec<u32>,
     /// Textures to free before the next frame's changes (egui frees them after painting).
     pending_free: Vec<TextureId>,
 }
@@ -113,27 +116,7 @@ impl EguiMeshPainter {
                 count: None,
             }],
         });
-        let texture_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("egui mesh texture"),
-            entries: &[
-                wgpu::BindGroupLayoutEntry {
-                    binding: 0,
-                    visibility: wgpu::ShaderStages::FRAGMENT,
-                    ty: wgpu::BindingType::Texture {
-                        multisampled: false,
-                        sample_type: wgpu::TextureSampleType::Float { filterable: true },
-                        view_dimension: wgpu::TextureViewDimension::D2,
-                    },
-                    count: None,
-                },
-                wgpu::BindGroupLayoutEntry {
-                    binding: 1,
-                    visibility: wgpu::ShaderStages::FRAGMENT,
-                    ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
-                    count: None,
-                },
-            ],
-        });
+        let texture_layout = texture_sampler_layout(device, "egui mesh texture");
         let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
             label: Some("egui mesh"),
             bind_group_layouts: &[Some(&globals_layout), Some(&texture_layout)],
@@ -214,6 +197,8 @@ impl EguiMeshPainter {
                 1 << 16,
             ),
             draws: Vec::new(),
+            vertices: Vec::new(),
+            indices: Vec::new(),
             pending_free: Vec::new(),
         }
     }
@@ -365,8 +350,12 @@ impl EguiMeshPainter {
         queue.write_buffer(&self.globals, 0, &globals);
 
         self.draws.clear();
-        let mut vertices: Vec<GpuVertex> = Vec::new();
-        let mut indices: Vec<u32> = Vec::new();
+        let (mut vertices, mut indices) = (
+            std::mem::take(&mut self.vertices),
+            std::mem::take(&mut self.indices),
+        );
+        vertices.clear();
+        indices.clear();
         let mut extra = Vec::new();
         let screen = egui_wgpu::ScreenDescriptor {
             size_in_pixels: size_px,
@@ -452,6 +441,7 @@ impl EguiMeshPainter {
         if !index_bytes.is_empty() {
             queue.write_buffer(&self.index_buffer, 0, index_bytes);
         }
+        (self.vertices, self.indices) = (vertices, indices);
         extra
     }
 

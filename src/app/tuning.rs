@@ -374,16 +374,10 @@ impl QuadsimApp {
             });
         });
         section("Reference", true).show(ui, |ui| {
-            let current = reference_kind(&d.reference);
-            let mut kind = current;
-            egui::ComboBox::from_label("reference type")
-                .selected_text(current)
-                .show_ui(ui, |ui| {
-                    for k in ["helix", "hover", "circle", "lissajous"] {
-                        ui.selectable_value(&mut kind, k, k);
-                    }
-                });
-            if kind != current {
+            let kinds = ["helix", "hover", "circle", "lissajous"];
+            if let Some(kind) =
+                kind_combo(ui, "reference type", reference_kind(&d.reference), &kinds)
+            {
                 d.reference = default_reference(kind);
             }
             grid_ui(ui, "reference", |ui| match &mut d.reference {
@@ -439,16 +433,9 @@ impl QuadsimApp {
             });
         });
         section("Disturbances", true).show(ui, |ui| {
+            let kinds = ["none", "constant", "paper", "sinusoids"];
             let current = disturbance_kind(&d.disturbance);
-            let mut kind = current;
-            egui::ComboBox::from_label("disturbance")
-                .selected_text(current)
-                .show_ui(ui, |ui| {
-                    for k in ["none", "constant", "paper", "sinusoids"] {
-                        ui.selectable_value(&mut kind, k, k);
-                    }
-                });
-            if kind != current {
+            if let Some(kind) = kind_combo(ui, "disturbance", current, &kinds) {
                 d.disturbance = default_disturbance(kind);
             }
             grid_ui(ui, "disturbance", |ui| match &mut d.disturbance {
@@ -780,4 +767,22 @@ fn sine_terms_ui(f: &Fields<'_>, ui: &mut egui::Ui, name: &str, terms: &mut Vec<
     }
     ui.label("");
     ui.end_row();
+}
+
+/// A combo box choosing one of `kinds` (currently `current`); the new kind when it changed.
+fn kind_combo(
+    ui: &mut egui::Ui,
+    label: &str,
+    current: &'static str,
+    kinds: &[&'static str],
+) -> Option<&'static str> {
+    let mut kind = current;
+    egui::ComboBox::from_label(label)
+        .selected_text(current)
+        .show_ui(ui, |ui| {
+            for k in kinds {
+                ui.selectable_value(&mut kind, *k, *k);
+            }
+        });
+    (kind != current).then_some(kind)
 }

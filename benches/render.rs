@@ -192,6 +192,52 @@ fn app_frames(gpu: &GpuContext) {
             ms[0]
         );
     }
+    // What the native window on a software rasteriser paints (src/app/x11_window.rs): the run
+    // plays in real time at 60 frames a second, each frame repaints what changed (damage
+    // tracking, the plots' time axes in pixel steps) or, for comparison, everything.
+    for retained in [false, true] {
+        let scenario = match Scenario::builtin("paper-tracking") {
+            Ok(s) => s,
+            Err(e) => panic!("built-in scenario: {e}"),
+        };
+        let mut app = QuadsimApp::new(scenario, UiState::default());
+        app.has_renderer = true;
+        app.run_to(30.0);
+        app.controls.playing = true;
+        let mut offscreen = EguiOffscreen::with_mesh_painter(gpu);
+        offscreen
+            .context()
+            .global_style_mut(|s| s.visuals.panel_fill = egui::Color32::TRANSPARENT);
+        offscreen.set_retained(retained, egui::Color32::BLACK);
+        let n = 120;
+        let mut ms = Vec::new();
+        let mut share = 0.0;
+        for i in 0..(n + 3) {
+            let t = 30.0 + f64::from(i) / 60.0;
+            app.run_to(t);
+            let start = Instant::now();
+            if let Err(e) = offscreen.frame(gpu, size, t, |ui| app.layout_ui(ui)) {
+                panic!("app frame failed: {e}");
+            }
+            if i >= 3 {
+                ms.push(start.elapsed().as_secs_f64() * 1e3);
+                share += offscreen.repainted_share() / f64::from(n);
+            }
+        }
+        let mean = ms.iter().sum::<f64>() / ms.len() as f64;
+        ms.sort_by(f64::total_cmp);
+        println!(
+            "app frame 1280x720 while the run plays (t = 30..32 s), mesh painter, {}: mean {mean:.1} ms/frame, median {:.1}, 95th percentile {:.1}, {:.0} % of the window repainted",
+            if retained {
+                "repainting what changed"
+            } else {
+                "repainting everything"
+            },
+            ms[n as usize / 2],
+            ms[n as usize * 95 / 100],
+            100.0 * share
+        );
+    }
 }
 
 criterion_group! {

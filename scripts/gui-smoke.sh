@@ -2,7 +2,9 @@
 # Smoke test of the real window: start `quadsim gui` under Xvfb (software Vulkan), render 30 frames
 # while the simulation plays, save a screenshot of the window, exit, and check the PNG. Then start it
 # paused, press Space in the window (xdotool) and check that the simulation ran: the window's input
-# reaches the app (which runs in an inner egui context, src/app/nested.rs).
+# reaches the app. Both native windows: quadsim's own, presenting through MIT-SHM (the default on a
+# software rasteriser under X11, src/app/x11_window.rs), and eframe's (QUADSIM_PRESENT=swapchain;
+# there the app runs in an inner egui context, src/app/nested.rs).
 #
 # Needs: apt-get install -y xvfb xauth libxkbcommon-x11-0 libxcursor1 libxi6 libx11-xcb1 \
 #                           mesa-vulkan-drivers libvulkan1 xdotool
@@ -27,8 +29,20 @@ chmod 700 "$XDG_RUNTIME_DIR"
 export XDG_DATA_HOME="$(mktemp -d)"
 rm -f "$out"
 
-timeout 120 xvfb-run -a -s "-screen 0 1280x800x24" \
-    "$bin" gui paper-tracking --play --frames "$frames" --screenshot "$out"
+# Both ways the window presents: on this software rasteriser (lavapipe, no DRI3 in Xvfb) the
+# default is quadsim's own window presenting through MIT-SHM (src/app/x11_window.rs);
+# QUADSIM_PRESENT=swapchain is eframe's window (a GPU, Wayland).
+for present in shm swapchain; do
+case "$present" in
+    shm) expect="through MIT-SHM" ;;
+    swapchain) expect="Vulkan swapchain" ;;
+esac
+export QUADSIM_PRESENT="$present"
+rm -f "$out"
+summary="$(timeout 120 xvfb-run -a -s "-screen 0 1280x800x24" \
+    "$bin" gui paper-tracking --play --frames "$frames" --screenshot "$out")"
+echo "$summary"
+grep -q "$expect" <<<"$summary" || { echo "gui-smoke: expected a window presenting $expect" >&2; exit 1; }
 
 python3 - "$out" <<'PY'
 import struct, sys, zlib
@@ -75,3 +89,4 @@ t = float(m.group(1))
 assert t > 0.0, f"gui-smoke: Space did not start the simulation (sim t = {t})"
 print(f"gui-smoke: OK, Space started the simulation (sim t = {t:.2f} s after 400 frames)")
 PY
+done

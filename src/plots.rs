@@ -33,6 +33,11 @@ pub struct PlotOptions<'a> {
     pub link_group: Option<egui::Id>,
     /// Draw the legend (small plots in the app leave it out; hover shows the values).
     pub show_legend: bool,
+    /// While the run plays: the end of the time axis (and the data drawn) advances in steps of
+    /// this many seconds, about one pixel of the plot, so that a plot is the same picture
+    /// between steps and a renderer that repaints only what changed skips it
+    /// ([`crate::render::EguiMeshPainter::set_retained`]). `None`: the exact end.
+    pub time_step: Option<f64>,
 }
 
 impl Default for PlotOptions<'_> {
@@ -47,6 +52,7 @@ impl Default for PlotOptions<'_> {
             height: 200.0,
             link_group: None,
             show_legend: true,
+            time_step: None,
         }
     }
 }
@@ -69,6 +75,14 @@ fn color(k: usize) -> Color32 {
     PALETTE[k % PALETTE.len()]
 }
 
+/// `t` rounded down to a whole number of `step`s (unchanged without a step).
+pub fn quantize_time(t: f64, step: Option<f64>) -> f64 {
+    match step {
+        Some(step) if step.is_finite() && step > 0.0 && t.is_finite() => (t / step).floor() * step,
+        _ => t,
+    }
+}
+
 /// The time interval shown, s.
 pub fn time_window(rec: &Recording, opts: &PlotOptions<'_>) -> Option<(f64, f64)> {
     let first = rec.samples.first()?.t;
@@ -77,6 +91,7 @@ pub fn time_window(rec: &Recording, opts: &PlotOptions<'_>) -> Option<(f64, f64)
         (Some(_), Some(c)) if c.is_finite() => c.min(last),
         _ => last,
     };
+    let end = quantize_time(end, opts.time_step).max(first);
     let start = match opts.window_s {
         Some(w) if w.is_finite() && w > 0.0 => (end - w).max(first),
         _ => first,
@@ -273,7 +288,16 @@ fn plot_signals(
                 .follow_insertion_order(true),
         );
     }
-    let mut plot = plot.x_axis_label("t [s]").y_axis_label(y_label);
+    // Grid lines at least 20 points apart (egui_plot's default, 8, fills a small plot with faint
+    // lines), and the plot's background painted here as a plain rectangle: egui_plot's rounded
+    // one (a clip region of its own, a fan of slivers) costs a software rasteriser about a tenth
+    // of the frame.
+    let mut plot = plot
+        .x_axis_label("t [s]")
+        .y_axis_label(y_label)
+        .grid_spacing(egui::Rangef::new(20.0, 300.0))
+        .show_background(false);
+    let background = ui.painter().add(egui::Shape::Noop);
     if let Some(group) = opts.link_group {
         plot = plot
             .link_axis(group, [true, false])
@@ -321,7 +345,7 @@ fn plot_signals(
             }
         }
     }
-    plot.show(ui, |plot_ui| {
+    let resp = plot.show(ui, |plot_ui| {
         for (s, (points, ghost)) in signals.iter().zip(lines) {
             plot_ui.line(
                 Line::new(s.name.clone(), points)
@@ -338,7 +362,11 @@ fn plot_signals(
             }
         }
         extra(plot_ui);
-        if let Some(t) = opts.cursor_t.filter(|t| t.is_finite()) {
+        if let Some(t) = opts
+            .cursor_t
+            .filter(|t| t.is_finite())
+            .map(|t| quantize_time(t, opts.time_step))
+        {
             plot_ui.vline(
                 VLine::new("cursor", t)
                     .color(Color32::from_gray(200))
@@ -346,6 +374,17 @@ fn plot_signals(
             );
         }
     });
+    let visuals = ui.visuals();
+    ui.painter().set(
+        background,
+        egui::epaint::RectShape::new(
+            resp.response.rect,
+            0,
+            visuals.extreme_bg_color,
+            visuals.widgets.noninteractive.bg_stroke,
+            egui::StrokeKind::Inside,
+        ),
+    );
 }
 
 /// W_c1, all nine position critic weights, with the Riccati-optimal targets dashed.
@@ -605,6 +644,36 @@ mod tests {
                 })
                 .collect(),
         }
+    }
+
+    #[test]
+    fn a_playing_plot_advances_its_time_axis_in_whole_steps() {
+        // 10 s at 1 ms; a 5 s window; steps of 50 ms (a pixel of a 100 px plot).
+        let rec = rec(10_001);
+        let window = |cursor: f64, step: Option<f64>| {
+            let opts = PlotOptions {
+                window_s: Some(5.0),
+                cursor_t: Some(cursor),
+                time_step: step,
+                ..Default::default()
+            };
+            time_window(&rec, &opts).expect("a window")
+        };
+        let (a, b) = window(7.012, Some(0.05));
+        assert!((b - 7.0).abs() < 1e-9 && (a - 2.0).abs() < 1e-9, "{a}..{b}");
+        // The same picture (the same samples too) until the next step...
+        for cursor in [7.0, 7.03, 7.0499] {
+            let w = window(cursor, Some(0.05));
+            assert_eq!(w, (a, b), "at {cursor}");
+            assert_eq!(index_range(&rec, w), index_range(&rec, (a, b)));
+        }
+        // ...then one step on; without a step, the exact cursor.
+        let (_, next) = window(7.051, Some(0.05));
+        assert!((next - 7.05).abs() < 1e-9, "{next}");
+        let (a, b) = window(7.012, None);
+        assert!((a - 2.012).abs() < 1e-12 && b == 7.012, "{a}..{b}");
+        // Never before the first sample.
+        assert_eq!(window(0.01, Some(0.05)).1, 0.0);
     }
 
     #[test]

@@ -414,3 +414,63 @@ fn mesh_painter_paints_the_app_layout_like_egui_wgpu() {
         out_dir().display()
     );
 }
+
+/// The native window's damage tracking (`EguiMeshPainter::set_retained`): while the run plays,
+/// frame after frame, repainting only what changed gives exactly the picture of a full repaint,
+/// and does skip part of the window (the top bar, the tuning panel; the plots between the
+/// pixel steps of their time axis).
+#[test]
+fn repainting_only_what_changed_matches_a_full_repaint_while_the_run_plays() {
+    use quadsim::app::{QuadsimApp, UiState};
+    use quadsim::scenario::Scenario;
+    let gpu = gpu();
+    let app = || {
+        let scenario = Scenario::builtin("paper-tracking").expect("built-in scenario");
+        let mut app = QuadsimApp::new(scenario, UiState::default());
+        app.has_renderer = true;
+        app.run_to(8.0);
+        app.controls.playing = true;
+        app
+    };
+    let (mut full_app, mut retained_app) = (app(), app());
+    let mut full = EguiOffscreen::with_mesh_painter(&gpu);
+    let mut retained = EguiOffscreen::with_mesh_painter(&gpu);
+    retained.set_retained(true, eframe::egui::Color32::BLACK);
+    let size = [1280.0, 720.0];
+    let mut shares = Vec::new();
+    for i in 0..12 {
+        let (t, time) = (8.0 + 0.02 * f64::from(i), f64::from(i) / 60.0);
+        full_app.run_to(t);
+        retained_app.run_to(t);
+        full.frame(&gpu, size, time, |ui| full_app.layout_ui(ui))
+            .expect("full frame");
+        retained
+            .frame(&gpu, size, time, |ui| retained_app.layout_ui(ui))
+            .expect("retained frame");
+        shares.push(retained.repainted_share());
+        let a = full.read_last_frame(&gpu).expect("read back");
+        let b = retained.read_last_frame(&gpu).expect("read back");
+        let differ = a
+            .pixels
+            .chunks(4)
+            .zip(b.pixels.chunks(4))
+            .filter(|(p, q)| p != q)
+            .count();
+        if differ > 0 {
+            save("retained_full.png", &a);
+            save("retained_partial.png", &b);
+        }
+        assert_eq!(
+            differ,
+            0,
+            "frame {i}: {differ} pixels differ from the full repaint (repainted {:.0} %); see {}",
+            100.0 * shares[i as usize],
+            out_dir().display()
+        );
+    }
+    let least = shares.iter().copied().fold(1.0, f64::min);
+    assert!(
+        least < 0.7,
+        "damage tracking repainted {shares:?} of the window: nothing was skipped"
+    );
+}

@@ -248,10 +248,16 @@ impl QuadsimApp {
     }
 
     fn plot_options(&self, height: f32, width_px: f32) -> PlotOptions<'_> {
+        // While playing live, the plots advance about a pixel at a time (see
+        // `PlotOptions::time_step`): of the sliding window, or of the whole run's horizon.
+        let span = (self.controls.window.seconds()).unwrap_or(self.scenario.run.duration);
+        let time_step = (self.controls.playing && self.controls.cursor_t.is_none())
+            .then(|| span / f64::from(width_px.max(1.0)));
         PlotOptions {
             w_c1_optimal: self.sim.riccati_w_c1(),
             ghost: self.comparison_recording(),
             cursor_t: Some(self.view_time()),
+            time_step,
             window_s: self.controls.window.seconds(),
             max_points: plot_points_for_width(width_px),
             height,

@@ -21,6 +21,10 @@ pub mod native;
 #[cfg(not(target_arch = "wasm32"))]
 pub mod nested;
 pub mod tuning;
+#[cfg(target_os = "linux")]
+pub mod x11_shm;
+#[cfg(target_os = "linux")]
+pub mod x11_window;
 
 use std::collections::BTreeMap;
 
@@ -316,8 +320,19 @@ impl QuadsimApp {
         cc: &eframe::CreationContext<'_>,
         scenario: Option<Scenario>,
     ) -> Self {
-        let ui_state: UiState = cc
-            .storage
+        let mut app = Self::from_storage(cc.storage, scenario);
+        if let Some(rs) = cc.wgpu_render_state.as_ref() {
+            SceneCallbackResources::install_in_render_state(rs);
+            app.has_renderer = true;
+            app.backend = rs.adapter.get_info().backend.to_str().to_owned();
+        }
+        app
+    }
+
+    /// The app with the UI state remembered in `storage` (eframe's key), running `scenario`, or
+    /// else the remembered scenario, or else the default one. No renderer yet.
+    pub fn from_storage(storage: Option<&dyn eframe::Storage>, scenario: Option<Scenario>) -> Self {
+        let ui_state: UiState = storage
             .and_then(|s| eframe::get_value(s, eframe::APP_KEY))
             .unwrap_or_default();
         let scenario = scenario
@@ -335,13 +350,7 @@ impl QuadsimApp {
                     })
             })
             .unwrap_or_else(default_scenario);
-        let mut app = Self::new(scenario, ui_state);
-        if let Some(rs) = cc.wgpu_render_state.as_ref() {
-            SceneCallbackResources::install_in_render_state(rs);
-            app.has_renderer = true;
-            app.backend = rs.adapter.get_info().backend.to_str().to_owned();
-        }
-        app
+        Self::new(scenario, ui_state)
     }
 
     /// The app in a browser page (`crate::web::start`): runs `scenario` (the page link's, or the
@@ -632,7 +641,7 @@ pub fn default_scenario() -> Scenario {
 }
 
 /// The panels' background colour of `visuals` (the dark theme's when the panels are transparent).
-fn panel_background(visuals: &egui::Visuals) -> egui::Color32 {
+pub(crate) fn panel_background(visuals: &egui::Visuals) -> egui::Color32 {
     if visuals.panel_fill == egui::Color32::TRANSPARENT {
         egui::Visuals::dark().panel_fill
     } else {

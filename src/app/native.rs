@@ -179,7 +179,12 @@ pub struct AutoExit {
     wait_frames: u32,
     ui_seconds: f64,
     first_frame: Option<web_time::Instant>,
-    outcome: Arc<Mutex<Option<Result<String, String>>>>,
+    /// How the window presents (for the summary line).
+    presentation: &'static str,
+    /// When the last frame's interface was built, and the intervals between frames (ms).
+    last_frame: Option<web_time::Instant>,
+    intervals_ms: Vec<f64>,
+    outcome: Outcome,
 }
 
 impl QuadsimApp {
@@ -194,6 +199,12 @@ impl QuadsimApp {
         };
         ctx.request_repaint();
         auto.seen += 1;
+        let now = web_time::Instant::now();
+        if let Some(last) = auto.last_frame.replace(now)
+            && auto.seen <= auto.frames
+        {
+            auto.intervals_ms.push((now - last).as_secs_f64() * 1e3);
+        }
         if auto.seen == 1 {
             auto.first_frame = Some(web_time::Instant::now());
         } else if auto.seen <= auto.frames {
@@ -208,11 +219,22 @@ impl QuadsimApp {
                 .first_frame
                 .map(|f| f.elapsed().as_secs_f64())
                 .unwrap_or(0.0);
+            let mut sorted = auto.intervals_ms.clone();
+            sorted.sort_by(f64::total_cmp);
+            let pct = |p: f64| {
+                sorted
+                    .get(((sorted.len() as f64 - 1.0) * p).round() as usize)
+                    .copied()
+                    .unwrap_or(f64::NAN)
+            };
             format!(
-                "{} frames: {:.1} ms per frame (wall, after the first), {:.1} ms in ui(); sim t = {t:.2} s",
+                "{} frames: {:.1} ms per frame (wall, after the first; median {:.1}, 95th percentile {:.1}), {:.1} ms in ui(); sim t = {t:.2} s; presented {}",
                 auto.frames,
                 1e3 * wall / n,
-                1e3 * auto.ui_seconds / n
+                pct(0.5),
+                pct(0.95),
+                1e3 * auto.ui_seconds / n,
+                auto.presentation
             )
         };
         if auto.seen == auto.frames {
@@ -269,16 +291,73 @@ impl QuadsimApp {
     }
 }
 
+/// The window's title.
+const TITLE: &str = "quadsim: robust ADP quadrotor control";
+
+/// What the command line asks of the app at start (`--ghost`, `--at`, `--play`, `--frames`).
+fn configure(app: &mut QuadsimApp, args: &GuiArgs, outcome: &Outcome, presentation: &'static str) {
+    app.clear_paints_panels = true;
+    if args.ghost {
+        app.set_ghost(Some(GhostKind::ObserversToggled));
+    }
+    if let Some(t) = args.at.filter(|t| t.is_finite() && *t > 0.0) {
+        app.run_to(t);
+    }
+    if args.play {
+        app.controls.playing = true;
+    }
+    if let Some(frames) = args.frames {
+        app.auto_exit = Some(AutoExit {
+            frames: frames.max(1),
+            seen: 0,
+            screenshot: args.screenshot.clone(),
+            pending: None,
+            wait_frames: 0,
+            ui_seconds: 0.0,
+            first_frame: None,
+            presentation,
+            last_frame: None,
+            intervals_ms: Vec::new(),
+            outcome: outcome.clone(),
+        });
+    }
+}
+
+/// The `--frames` run's result line, or why it failed.
+type Outcome = Arc<Mutex<Option<Result<String, String>>>>;
+
 /// `quadsim gui [SCENARIO]`: opens the window.
 pub fn run_gui(args: &GuiArgs) -> Result<(), GuiError> {
     let scenario = match &args.scenario {
         Some(s) => Some(load(Some(s))?),
         None => None,
     };
-    let outcome: Arc<Mutex<Option<Result<String, String>>>> = Arc::new(Mutex::new(None));
+    let outcome: Outcome = Arc::new(Mutex::new(None));
+    #[cfg(target_os = "linux")]
+    if let Some((gpu, conn)) = super::x11_window::wanted() {
+        let a = args.clone();
+        let out = outcome.clone();
+        super::x11_window::run(gpu, conn, TITLE, args.size.0, move |storage, gpu| {
+            let mut app = QuadsimApp::from_storage(storage, scenario);
+            app.has_renderer = true;
+            app.backend = gpu.adapter.get_info().backend.to_str().to_owned();
+            configure(
+                &mut app,
+                &a,
+                &out,
+                "through MIT-SHM (software rasteriser on X11)",
+            );
+            app
+        })
+        .map_err(|message| GuiError {
+            code: EXIT_GPU,
+            message,
+        })?;
+        return finish(args, &outcome);
+    }
     let options = eframe::NativeOptions {
         viewport: egui::ViewportBuilder::default()
-            .with_title("quadsim: robust ADP quadrotor control")
+            .with_title(TITLE)
             .with_inner_size(args.size.0)
             .with_min_inner_size([640.0, 400.0]),
         renderer: eframe::Renderer::Wgpu,
@@ -297,31 +376,10 @@ pub fn run_gui(args: &GuiArgs) -> Result<(), GuiError> {
         Box::new(move |cc| {
             cc.egui_ctx.set_theme(egui::Theme::Dark);
             let mut app = QuadsimApp::from_creation_context(cc, scenario);
-            app.clear_paints_panels = true;
             if let Some(rs) = cc.wgpu_render_state.as_ref() {
                 app.nested = super::nested::NestedUi::install(rs, cc.storage);
             }
-            if a.ghost {
-                app.set_ghost(Some(GhostKind::ObserversToggled));
-            }
-            if let Some(t) = a.at.filter(|t| t.is_finite() && *t > 0.0) {
-                app.run_to(t);
-            }
-            if a.play {
-                app.controls.playing = true;
-            }
-            if let Some(frames) = a.frames {
-                app.auto_exit = Some(AutoExit {
-                    frames: frames.max(1),
-                    seen: 0,
-                    screenshot: a.screenshot.clone(),
-                    pending: None,
-                    wait_frames: 0,
-                    ui_seconds: 0.0,
-                    first_frame: None,
-                    outcome: out,
-                });
-            }
+            configure(&mut app, &a, &out, "through eframe's Vulkan swapchain");
             Ok(Box::new(app))
         }),
     );
@@ -338,6 +396,11 @@ pub fn run_gui(args: &GuiArgs) -> Result<(), GuiError> {
             ),
         });
     }
+    finish(args, &outcome)
+}
+
+/// Prints the `--frames` run's line (or turns its failure into the error).
+fn finish(args: &GuiArgs, outcome: &Outcome) -> Result<(), GuiError> {
     let outcome = outcome.lock().ok().and_then(|mut o| o.take());
     match (args.frames, outcome) {
         (None, _) => Ok(()),

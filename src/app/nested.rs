@@ -19,7 +19,7 @@ use crate::render::{EguiMeshPainter, NestedPaint, painted_by_mesh_painter_id};
 pub const PAINTER_ENV: &str = "QUADSIM_EGUI_PAINTER";
 
 /// Storage key of the inner context's egui memory.
-const MEMORY_KEY: &str = "quadsim_inner_egui_memory";
+pub(crate) const MEMORY_KEY: &str = "quadsim_inner_egui_memory";
 
 /// The inner context of the native window.
 pub struct NestedUi {

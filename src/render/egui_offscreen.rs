@@ -18,6 +18,8 @@ pub struct EguiOffscreen {
     mesh: Option<EguiMeshPainter>,
     /// The target of [`EguiOffscreen::frame`], kept while its size stays.
     target: Option<wgpu::Texture>,
+    /// The target's format.
+    format: wgpu::TextureFormat,
 }
 
 /// Passes run per image: egui lays some widgets out over two passes (sizes learnt in the first).
@@ -27,9 +29,13 @@ impl EguiOffscreen {
     /// An egui context (dark theme) and a renderer for [`OFFSCREEN_FORMAT`], with the scene
     /// callback resources installed.
     pub fn new(gpu: &GpuContext) -> Self {
+        Self::with_format(gpu, OFFSCREEN_FORMAT)
+    }
+
+    fn with_format(gpu: &GpuContext, format: wgpu::TextureFormat) -> Self {
         let mut renderer = egui_wgpu::Renderer::new(
             &gpu.device,
-            OFFSCREEN_FORMAT,
+            format,
             egui_wgpu::RendererOptions {
                 msaa_samples: 1,
                 depth_stencil_format: None,
@@ -42,7 +48,7 @@ impl EguiOffscreen {
             &gpu.device,
             &gpu.adapter,
             EguiPassFormat {
-                color: OFFSCREEN_FORMAT,
+                color: format,
                 sample_count: 1,
                 depth: None,
             },
@@ -54,14 +60,21 @@ impl EguiOffscreen {
             renderer,
             mesh: None,
             target: None,
+            format,
         }
     }
 
     /// Like [`EguiOffscreen::new`], painting with [`EguiMeshPainter`] (what the native window
     /// uses) instead of egui_wgpu.
     pub fn with_mesh_painter(gpu: &GpuContext) -> Self {
-        let mut s = Self::new(gpu);
-        s.mesh = Some(EguiMeshPainter::new(&gpu.device, OFFSCREEN_FORMAT));
+        Self::with_mesh_painter_format(gpu, OFFSCREEN_FORMAT)
+    }
+
+    /// [`EguiOffscreen::with_mesh_painter`] into textures of `format` (a window's pixel format,
+    /// for [`EguiOffscreen::paint`]).
+    pub fn with_mesh_painter_format(gpu: &GpuContext, format: wgpu::TextureFormat) -> Self {
+        let mut s = Self::with_format(gpu, format);
+        s.mesh = Some(EguiMeshPainter::new(&gpu.device, format));
         s.ctx
             .data_mut(|d| d.insert_temp(super::egui_painter::painted_by_mesh_painter_id(), true));
         s
@@ -204,8 +217,51 @@ impl EguiOffscreen {
         time: f64,
         ui_fn: &mut impl FnMut(&mut egui::Ui),
     ) -> Result<wgpu::Texture, RenderError> {
-        let mut output = self.run(gpu, size_points, pixels_per_point, time, ui_fn)?;
+        let output = self.run(gpu, size_points, pixels_per_point, time, ui_fn)?;
         let (width, height) = Self::size_px(gpu, size_points, output.pixels_per_point)?;
+        self.paint(gpu, output, [width, height], egui::Color32::BLACK)
+    }
+
+    /// With the mesh painter: keep the target between frames and repaint only what changed
+    /// ([`EguiMeshPainter::set_retained`]; `clear` is then the colour [`EguiOffscreen::paint`]
+    /// is given), or repaint all of it each frame (`false`, the default).
+    pub fn set_retained(&mut self, retained: bool, clear: egui::Color32) {
+        if let Some(mesh) = &mut self.mesh {
+            mesh.set_retained(retained.then_some(clear));
+        }
+    }
+
+    /// The last frame painted ([`EguiOffscreen::frame`], [`EguiOffscreen::paint`]), read back.
+    pub fn read_last_frame(&self, gpu: &GpuContext) -> Result<RgbaImage, RenderError> {
+        match &self.target {
+            Some(t) => gpu.read_texture(t),
+            None => Err(RenderError::Readback("no frame painted yet".into())),
+        }
+    }
+
+    /// The share of the target the last [`EguiOffscreen::paint`] repainted.
+    pub fn repainted_share(&self) -> f64 {
+        match (&self.mesh, &self.target) {
+            (Some(mesh), Some(t)) => mesh.repainted_share([t.width(), t.height()]),
+            _ => 1.0,
+        }
+    }
+
+    /// Paints the output of a frame of [`EguiOffscreen::context`] (shapes and texture changes)
+    /// into the kept target of `size_px` over `clear`; submitted, not waited for.
+    pub fn paint(
+        &mut self,
+        gpu: &GpuContext,
+        mut output: egui::FullOutput,
+        size_px: [u32; 2],
+        clear: egui::Color32,
+    ) -> Result<wgpu::Texture, RenderError> {
+        let [width, height] = size_px;
+        let max = gpu.device.limits().max_texture_dimension_2d;
+        if width == 0 || height == 0 || width > max || height > max {
+            output.textures_delta.clear();
+            return Err(RenderError::Size(width, height));
+        }
         self.apply_textures(gpu, &output.textures_delta);
         let jobs = self
             .ctx
@@ -227,7 +283,7 @@ impl EguiOffscreen {
                     mip_level_count: 1,
                     sample_count: 1,
                     dimension: wgpu::TextureDimension::D2,
-                    format: OFFSCREEN_FORMAT,
+                    format: self.format,
                     usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
                     view_formats: &[],
                 });
@@ -256,6 +312,11 @@ impl EguiOffscreen {
                     .update_buffers(&gpu.device, &gpu.queue, &mut encoder, &jobs, &screen)
             }
         };
+        let [r, g, b, a] = clear.to_normalized_gamma_f32().map(f64::from);
+        let load = match &self.mesh {
+            Some(mesh) if !mesh.needs_clear() => wgpu::LoadOp::Load,
+            _ => wgpu::LoadOp::Clear(wgpu::Color { r, g, b, a }),
+        };
         {
             let mut pass = encoder
                 .begin_render_pass(&wgpu::RenderPassDescriptor {
@@ -265,7 +326,7 @@ impl EguiOffscreen {
                         depth_slice: None,
                         resolve_target: None,
                         ops: wgpu::Operations {
-                            load: wgpu::LoadOp::Clear(wgpu::Color::BLACK),
+                            load,
                             store: wgpu::StoreOp::Store,
                         },
                     })],

@@ -72,6 +72,116 @@ pub struct EguiMeshPainter {
     indices: Vec<u32>,
     /// Textures to free before the next frame's changes (egui frees them after painting).
     pending_free: Vec<TextureId>,
+    /// Damage tracking for a target kept between frames ([`EguiMeshPainter::set_retained`]).
+    retained: Option<Retained>,
+}
+
+/// Damage tracking: what the last painted frame drew, and what this frame must repaint.
+struct Retained {
+    /// The background under everything (the pass's clear colour), premultiplied.
+    clear: egui::Color32,
+    /// Each draw of the last painted frame: what it showed and where.
+    last: Vec<DrawKey>,
+    last_size: [u32; 2],
+    /// A texture changed since the last frame (its pixels may show anywhere).
+    textures_changed: bool,
+    /// This frame's rectangles to repaint `[x0, y0, x1, y1]` (pixels); `None`: the whole target.
+    damage: Option<Vec<[u32; 4]>>,
+    /// The full-target quad in the clear colour (index range, base vertex).
+    clear_quad: (Range<u32>, i32),
+}
+
+/// What one draw showed (a hash of its vertices, indices and texture) and the pixels it can
+/// touch (`[x0, y0, x1, y1]`: its vertices' bounds within its scissor).
+#[derive(Clone, Copy, PartialEq, Eq)]
+struct DrawKey {
+    hash: u64,
+    footprint: [u32; 4],
+}
+
+/// Damage covering more than this share of the target repaints all of it.
+const FULL_REPAINT_SHARE: f64 = 0.6;
+
+/// A fast non-cryptographic hash of `words` (FxHash-style multiply-rotate).
+fn hash_words(seed: u64, bytes: &[u8]) -> u64 {
+    let mut h = seed;
+    let mut chunks = bytes.chunks_exact(8);
+    for c in &mut chunks {
+        let mut w = [0u8; 8];
+        w.copy_from_slice(c);
+        h = (h.rotate_left(5) ^ u64::from_le_bytes(w)).wrapping_mul(0x51_7c_c1_b7_27_22_0a_95);
+    }
+    for &b in chunks.remainder() {
+        h = (h.rotate_left(5) ^ u64::from(b)).wrapping_mul(0x51_7c_c1_b7_27_22_0a_95);
+    }
+    h
+}
+
+/// `[x0, y0, x1, y1]` of a scissor `[x, y, w, h]`.
+fn corners(sc: [u32; 4]) -> [u32; 4] {
+    [sc[0], sc[1], sc[0] + sc[2], sc[1] + sc[3]]
+}
+
+/// The intersection of two `[x0, y0, x1, y1]` rectangles (empty: x0 >= x1 or y0 >= y1).
+fn intersect(a: [u32; 4], b: [u32; 4]) -> [u32; 4] {
+    [
+        a[0].max(b[0]),
+        a[1].max(b[1]),
+        a[2].min(b[2]),
+        a[3].min(b[3]),
+    ]
+}
+
+fn is_empty(r: [u32; 4]) -> bool {
+    r[0] >= r[2] || r[1] >= r[3]
+}
+
+fn area(r: [u32; 4]) -> f64 {
+    if is_empty(r) {
+        0.0
+    } else {
+        f64::from(r[2] - r[0]) * f64::from(r[3] - r[1])
+    }
+}
+
+/// At most this many damaged rectangles: each is a pass over every draw that reaches into it,
+/// and a draw's triangles are set up once per pass, whatever the scissor leaves of them.
+const MAX_DAMAGE_RECTS: usize = 3;
+
+/// The bounding box of two `[x0, y0, x1, y1]` rectangles.
+fn union(a: [u32; 4], b: [u32; 4]) -> [u32; 4] {
+    [
+        a[0].min(b[0]),
+        a[1].min(b[1]),
+        a[2].max(b[2]),
+        a[3].max(b[3]),
+    ]
+}
+
+/// Merges the damaged rectangles until none overlap and at most [`MAX_DAMAGE_RECTS`] are
+/// left, each time the pair whose bounding box adds the least area.
+fn merge_rects(mut rects: Vec<[u32; 4]>) -> Vec<[u32; 4]> {
+    rects.retain(|r| !is_empty(*r));
+    loop {
+        let mut best: Option<(f64, usize, usize)> = None;
+        for i in 0..rects.len() {
+            for j in i + 1..rects.len() {
+                let (a, b) = (rects[i], rects[j]);
+                let overlap = !is_empty(intersect(a, b));
+                let growth = area(union(a, b)) - area(a) - area(b);
+                if (overlap || rects.len() > MAX_DAMAGE_RECTS)
+                    && best.is_none_or(|(g, _, _)| growth < g)
+                {
+                    best = Some((if overlap { f64::MIN } else { growth }, i, j));
+                }
+            }
+        }
+        let Some((_, i, j)) = best else {
+            return rects;
+        };
+        rects[i] = union(rects[i], rects[j]);
+        rects.swap_remove(j);
+    }
 }
 
 fn buffer(
@@ -200,6 +310,43 @@ impl EguiMeshPainter {
             vertices: Vec::new(),
             indices: Vec::new(),
             pending_free: Vec::new(),
+            retained: None,
+        }
+    }
+
+    /// Keeps the target between frames and repaints only what changed (`Some(clear)`: the
+    /// pass's clear colour, under everything), or repaints everything each frame (`None`). With
+    /// damage, the pass must load the last frame instead of clearing
+    /// ([`EguiMeshPainter::needs_clear`]). A software rasteriser pays for every pixel and every
+    /// triangle; while the simulation plays, the top bar and the tuning panel do not change.
+    pub fn set_retained(&mut self, clear: Option<egui::Color32>) {
+        if self.retained.as_ref().map(|r| r.clear) == clear {
+            return;
+        }
+        self.retained = clear.map(|clear| Retained {
+            clear,
+            last: Vec::new(),
+            last_size: [0, 0],
+            textures_changed: true,
+            damage: None,
+            clear_quad: (0..0, 0),
+        });
+    }
+
+    /// Whether the prepared frame repaints the whole target (the pass clears it first) rather
+    /// than the damaged rectangles of the last one (the pass loads it).
+    pub fn needs_clear(&self) -> bool {
+        self.retained.as_ref().is_none_or(|r| r.damage.is_none())
+    }
+
+    /// The share of the target the prepared frame repaints (1 without damage tracking).
+    pub fn repainted_share(&self, size_px: [u32; 2]) -> f64 {
+        match self.retained.as_ref().and_then(|r| r.damage.as_ref()) {
+            None => 1.0,
+            Some(rects) => {
+                let total = f64::from(size_px[0]) * f64::from(size_px[1]);
+                rects.iter().map(|r| area(*r)).sum::<f64>() / total.max(1.0)
+            }
         }
     }
 
@@ -245,6 +392,11 @@ impl EguiMeshPainter {
         queue: &wgpu::Queue,
         delta: &TexturesDelta,
     ) {
+        if let Some(r) = &mut self.retained
+            && (!delta.set.is_empty() || !self.pending_free.is_empty())
+        {
+            r.textures_changed = true;
+        }
         for id in self.pending_free.drain(..) {
             self.textures.remove(&id);
         }
@@ -357,6 +509,7 @@ impl EguiMeshPainter {
         vertices.clear();
         indices.clear();
         let mut extra = Vec::new();
+        let mut keys = Vec::new();
         let screen = egui_wgpu::ScreenDescriptor {
             size_in_pixels: size_px,
             pixels_per_point: ppp,
@@ -383,6 +536,33 @@ impl EguiMeshPainter {
                         color: u32::from_le_bytes(v.color.to_array()),
                     }));
                     indices.extend_from_slice(&mesh.indices);
+                    if self.retained.is_some() {
+                        let new = &vertices[base_vertex as usize..];
+                        let (mut x0, mut y0, mut x1, mut y1) =
+                            (f32::MAX, f32::MAX, f32::MIN, f32::MIN);
+                        for v in new {
+                            x0 = x0.min(v.pos[0]);
+                            y0 = y0.min(v.pos[1]);
+                            x1 = x1.max(v.pos[0]);
+                            y1 = y1.max(v.pos[1]);
+                        }
+                        let px = |v: f32, max: u32| (v * ppp).clamp(0.0, max as f32);
+                        let bounds = [
+                            px(x0, size_px[0]).floor() as u32,
+                            px(y0, size_px[1]).floor() as u32,
+                            px(x1, size_px[0]).ceil() as u32,
+                            px(y1, size_px[1]).ceil() as u32,
+                        ];
+                        let texture = match mesh.texture_id {
+                            TextureId::Managed(n) => n,
+                            TextureId::User(n) => n ^ (1 << 63),
+                        };
+                        let h = hash_words(texture, bytemuck::cast_slice(new));
+                        keys.push(DrawKey {
+                            hash: hash_words(h, bytemuck::cast_slice(&mesh.indices)),
+                            footprint: intersect(bounds, corners(sc)),
+                        });
+                    }
                     self.draws.push(Draw::Mesh {
                         scissor: sc,
                         texture: mesh.texture_id,
@@ -405,6 +585,19 @@ impl EguiMeshPainter {
                         continue;
                     }
                     extra.extend(scene.prepare(device, queue, &screen, encoder, resources));
+                    if self.retained.is_some() {
+                        // A 3D view is repainted every frame (its camera and paths move).
+                        let view = [
+                            viewport[0].max(0.0).floor() as u32,
+                            viewport[1].max(0.0).floor() as u32,
+                            (viewport[0] + viewport[2]).max(0.0).ceil() as u32,
+                            (viewport[1] + viewport[3]).max(0.0).ceil() as u32,
+                        ];
+                        keys.push(DrawKey {
+                            hash: u64::MAX,
+                            footprint: intersect(view, corners(sc)),
+                        });
+                    }
                     self.draws.push(Draw::Scene {
                         scissor: sc,
                         viewport,
@@ -416,6 +609,44 @@ impl EguiMeshPainter {
                     });
                 }
             }
+        }
+        if let Some(r) = &mut self.retained {
+            let full = [0, 0, size_px[0], size_px[1]];
+            let changed = |a: &DrawKey, b: &DrawKey| a != b || a.hash == u64::MAX;
+            r.damage = if r.textures_changed || r.last_size != size_px || r.last.len() != keys.len()
+            {
+                None
+            } else {
+                let rects = merge_rects(
+                    r.last
+                        .iter()
+                        .zip(&keys)
+                        .filter(|(a, b)| changed(a, b))
+                        .flat_map(|(a, b)| [a.footprint, b.footprint])
+                        .map(|f| intersect(f, full))
+                        .collect(),
+                );
+                let share = rects.iter().map(|f| area(*f)).sum::<f64>() / area(full).max(1.0);
+                (share <= FULL_REPAINT_SHARE).then_some(rects)
+            };
+            r.last = keys;
+            r.last_size = size_px;
+            r.textures_changed = false;
+            // The clear quad: the whole target in the clear colour (egui's white texel).
+            let base_vertex = vertices.len() as i32;
+            let first = indices.len() as u32;
+            let color = u32::from_le_bytes(r.clear.to_array());
+            let uv = [epaint::WHITE_UV.x, epaint::WHITE_UV.y];
+            for pos in [
+                [0.0, 0.0],
+                [screen_points[0], 0.0],
+                [0.0, screen_points[1]],
+                [screen_points[0], screen_points[1]],
+            ] {
+                vertices.push(GpuVertex { pos, uv, color });
+            }
+            indices.extend_from_slice(&[0, 1, 2, 2, 1, 3]);
+            r.clear_quad = (first..first + 6, base_vertex);
         }
         let vertex_bytes: &[u8] = bytemuck::cast_slice(&vertices);
         if vertex_bytes.len() as u64 > self.vertex_buffer.size() {
@@ -445,65 +676,110 @@ impl EguiMeshPainter {
         extra
     }
 
-    /// Paints the prepared frame into `pass` (a target of the prepared size).
+    /// Paints the prepared frame into `pass` (a target of the prepared size): everything, or
+    /// with damage tracking only the damaged rectangles (background first, then every draw that
+    /// reaches into them, in order, clipped to them).
     pub fn paint(
         &self,
         pass: &mut wgpu::RenderPass<'static>,
         size_px: [u32; 2],
         resources: &egui_wgpu::CallbackResources,
     ) {
-        let full = [0.0, 0.0, size_px[0] as f32, size_px[1] as f32];
         let mut bound = false;
-        for draw in &self.draws {
-            match draw {
-                Draw::Mesh {
-                    scissor,
-                    texture,
-                    indices,
-                    base_vertex,
-                } => {
-                    let Some(entry) = self.textures.get(texture) else {
-                        continue;
-                    };
-                    if !bound {
-                        pass.set_viewport(full[0], full[1], full[2], full[3], 0.0, 1.0);
-                        pass.set_pipeline(&self.pipeline);
-                        pass.set_bind_group(0, &self.globals_bind_group, &[]);
-                        pass.set_vertex_buffer(0, self.vertex_buffer.slice(..));
-                        pass.set_index_buffer(
-                            self.index_buffer.slice(..),
-                            wgpu::IndexFormat::Uint32,
-                        );
-                        bound = true;
-                    }
-                    pass.set_scissor_rect(scissor[0], scissor[1], scissor[2], scissor[3]);
-                    pass.set_bind_group(1, &entry.bind_group, &[]);
-                    pass.draw_indexed(indices.clone(), *base_vertex, 0..1);
-                }
-                Draw::Scene {
-                    scissor,
-                    viewport,
-                    rect,
-                    clip,
-                    pixels_per_point,
-                    size_px,
-                    callback,
-                } => {
-                    let Some(scene) = callback.downcast_ref::<SceneCallback>() else {
-                        continue;
-                    };
-                    pass.set_viewport(viewport[0], viewport[1], viewport[2], viewport[3], 0.0, 1.0);
-                    pass.set_scissor_rect(scissor[0], scissor[1], scissor[2], scissor[3]);
-                    let info = egui::PaintCallbackInfo {
-                        viewport: *rect,
-                        clip_rect: *clip,
-                        pixels_per_point: *pixels_per_point,
-                        screen_size_px: *size_px,
-                    };
-                    scene.paint(info, pass, resources);
-                    // The scene bound its own pipeline and buffers.
-                    bound = false;
-                }
+        let damage = self.retained.as_ref().and_then(|r| r.damage.as_ref());
+        let Some(rects) = damage else {
+            for draw in &self.draws {
+                self.paint_draw(pass, draw, None, size_px, &mut bound, resources);
+            }
+            return;
+        };
+        let Some(retained) = &self.retained else {
+            return;
+        };
+        let Some(white) = self.textures.get(&TextureId::Managed(0)) else {
+            return;
+        };
+        for &rect in rects {
+            self.bind(pass, size_px, &mut bound);
+            pass.set_scissor_rect(rect[0], rect[1], rect[2] - rect[0], rect[3] - rect[1]);
+            pass.set_bind_group(1, &white.bind_group, &[]);
+            let (range, base_vertex) = &retained.clear_quad;
+            pass.draw_indexed(range.clone(), *base_vertex, 0..1);
+            for draw in &self.draws {
+                self.paint_draw(pass, draw, Some(rect), size_px, &mut bound, resources);
+            }
+        }
+    }
+
+    /// Binds the mesh pipeline and buffers unless they are bound.
+    fn bind(&self, pass: &mut wgpu::RenderPass<'static>, size_px: [u32; 2], bound: &mut bool) {
+        if !*bound {
+            pass.set_viewport(0.0, 0.0, size_px[0] as f32, size_px[1] as f32, 0.0, 1.0);
+            pass.set_pipeline(&self.pipeline);
+            pass.set_bind_group(0, &self.globals_bind_group, &[]);
+            pass.set_vertex_buffer(0, self.vertex_buffer.slice(..));
+            pass.set_index_buffer(self.index_buffer.slice(..), wgpu::IndexFormat::Uint32);
+            *bound = true;
+        }
+    }
+
+    /// Paints one draw, clipped to `within` (`[x0, y0, x1, y1]`) too when given.
+    fn paint_draw(
+        &self,
+        pass: &mut wgpu::RenderPass<'static>,
+        draw: &Draw,
+        within: Option<[u32; 4]>,
+        size_px: [u32; 2],
+        bound: &mut bool,
+        resources: &egui_wgpu::CallbackResources,
+    ) {
+        let clip = |sc: [u32; 4]| -> Option<[u32; 4]> {
+            let Some(w) = within else {
+                return Some(sc);
+            };
+            let r = intersect(corners(sc), w);
+            (!is_empty(r)).then(|| [r[0], r[1], r[2] - r[0], r[3] - r[1]])
+        };
+        match draw {
+            Draw::Mesh {
+                scissor,
+                texture,
+                indices,
+                base_vertex,
+            } => {
+                let (Some(entry), Some(sc)) = (self.textures.get(texture), clip(*scissor)) else {
+                    return;
+                };
+                self.bind(pass, size_px, bound);
+                pass.set_scissor_rect(sc[0], sc[1], sc[2], sc[3]);
+                pass.set_bind_group(1, &entry.bind_group, &[]);
+                pass.draw_indexed(indices.clone(), *base_vertex, 0..1);
+            }
+            Draw::Scene {
+                scissor,
+                viewport,
+                rect,
+                clip: clip_rect,
+                pixels_per_point,
+                size_px: screen,
+                callback,
+            } => {
+                let (Some(scene), Some(sc)) =
+                    (callback.downcast_ref::<SceneCallback>(), clip(*scissor))
+                else {
+                    return;
+                };
+                pass.set_viewport(viewport[0], viewport[1], viewport[2], viewport[3], 0.0, 1.0);
+                pass.set_scissor_rect(sc[0], sc[1], sc[2], sc[3]);
+                let info = egui::PaintCallbackInfo {
+                    viewport: *rect,
+                    clip_rect: *clip_rect,
+                    pixels_per_point: *pixels_per_point,
+                    screen_size_px: *screen,
+                };
+                scene.paint(info, pass, resources);
+                // The scene bound its own pipeline and buffers.
+                *bound = false;
             }
         }
     }
@@ -574,6 +850,47 @@ impl CallbackTrait for NestedPaint {
     ) {
         if let Some(painter) = callback_resources.get::<EguiMeshPainter>() {
             painter.paint(render_pass, info.screen_size_px, callback_resources);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn damaged_rectangles_merge_until_disjoint_and_few() {
+        // Overlapping ones merge into their bounding box.
+        assert_eq!(
+            merge_rects(vec![[0, 0, 10, 10], [5, 5, 20, 20]]),
+            vec![[0, 0, 20, 20]]
+        );
+        // Disjoint ones stay, up to the limit; empty ones go.
+        let apart = vec![
+            [0, 0, 10, 10],
+            [100, 0, 110, 10],
+            [0, 100, 10, 110],
+            [5, 5, 5, 9],
+        ];
+        assert_eq!(merge_rects(apart.clone()).len(), 3);
+        // Past the limit, the closest pair merges first (least added area).
+        let four = vec![
+            [0, 0, 10, 10],
+            [12, 0, 22, 10],
+            [500, 0, 510, 10],
+            [0, 500, 10, 510],
+        ];
+        let merged = merge_rects(four);
+        assert_eq!(merged.len(), MAX_DAMAGE_RECTS);
+        assert!(merged.contains(&[0, 0, 22, 10]), "{merged:?}");
+        // The result covers every input.
+        for r in apart.iter().filter(|r| !is_empty(**r)) {
+            assert!(
+                merge_rects(apart.clone())
+                    .iter()
+                    .any(|m| intersect(*m, *r) == *r),
+                "{r:?} not covered"
+            );
         }
     }
 }

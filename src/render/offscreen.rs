@@ -232,6 +232,130 @@ impl GpuContext {
     }
 }
 
+/// Reads a window's frames back to the CPU through buffers kept between frames (no 3.7 MB
+/// allocation, page faults and zeroing per frame), pipelined: [`TextureReadback::start`] queues
+/// the copy of a frame, [`TextureReadback::finish`] waits for the oldest queued one only, so the
+/// next frame can be built while the GPU (a software rasteriser's threads) paints this one.
+#[derive(Default)]
+pub struct TextureReadback {
+    free: Vec<wgpu::Buffer>,
+    pending: std::collections::VecDeque<PendingRead>,
+}
+
+/// A queued copy of one frame.
+struct PendingRead {
+    buffer: wgpu::Buffer,
+    width: u32,
+    height: u32,
+    stride: u32,
+    submission: wgpu::SubmissionIndex,
+    mapped: std::sync::mpsc::Receiver<Result<(), wgpu::BufferAsyncError>>,
+}
+
+/// One frame read back: its size and rows.
+pub struct FrameRows<'a> {
+    /// Width in pixels.
+    pub width: u32,
+    /// Height in pixels.
+    pub height: u32,
+    /// Bytes from one row to the next (at least `width * 4`).
+    pub stride: usize,
+    /// The rows, 4 bytes a pixel in the texture's format.
+    pub bytes: &'a [u8],
+}
+
+impl TextureReadback {
+    /// Frames queued and not yet finished.
+    pub fn pending(&self) -> usize {
+        self.pending.len()
+    }
+
+    /// Queues the copy of the 4-byte-per-texel `texture` (after everything submitted before).
+    pub fn start(&mut self, gpu: &GpuContext, texture: &wgpu::Texture) {
+        let (width, height) = (texture.width(), texture.height());
+        let align = wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
+        let stride = (width * 4).div_ceil(align) * align;
+        let size = u64::from(stride) * u64::from(height);
+        let buffer = match self.free.iter().position(|b| b.size() == size) {
+            Some(i) => self.free.swap_remove(i),
+            None => gpu.device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("frame readback"),
+                size,
+                usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+                mapped_at_creation: false,
+            }),
+        };
+        let mut encoder = gpu
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("frame readback"),
+            });
+        encoder.copy_texture_to_buffer(
+            texture.as_image_copy(),
+            wgpu::TexelCopyBufferInfo {
+                buffer: &buffer,
+                layout: wgpu::TexelCopyBufferLayout {
+                    offset: 0,
+                    bytes_per_row: Some(stride),
+                    rows_per_image: None,
+                },
+            },
+            texture.size(),
+        );
+        let submission = gpu.queue.submit([encoder.finish()]);
+        let (tx, mapped) = std::sync::mpsc::channel();
+        buffer.slice(..).map_async(wgpu::MapMode::Read, move |r| {
+            let _ = tx.send(r);
+        });
+        self.pending.push_back(PendingRead {
+            buffer,
+            width,
+            height,
+            stride,
+            submission,
+            mapped,
+        });
+    }
+
+    /// Waits for the oldest queued frame and hands it to `rows`; `None` when none is queued.
+    pub fn finish<R>(
+        &mut self,
+        gpu: &GpuContext,
+        rows: impl FnOnce(FrameRows<'_>) -> R,
+    ) -> Result<Option<R>, RenderError> {
+        let Some(read) = self.pending.pop_front() else {
+            return Ok(None);
+        };
+        let error = |e: &dyn std::fmt::Display| RenderError::Readback(e.to_string());
+        gpu.device
+            .poll(wgpu::PollType::Wait {
+                submission_index: Some(read.submission.clone()),
+                timeout: None,
+            })
+            .map_err(|e| error(&e))?;
+        read.mapped
+            .recv()
+            .map_err(|e| error(&e))?
+            .map_err(|e| error(&e))?;
+        let result = {
+            let view = read
+                .buffer
+                .slice(..)
+                .get_mapped_range()
+                .map_err(|e| error(&e))?;
+            rows(FrameRows {
+                width: read.width,
+                height: read.height,
+                stride: read.stride as usize,
+                bytes: &view,
+            })
+        };
+        read.buffer.unmap();
+        self.free.push(read.buffer);
+        Ok(Some(result))
+    }
+}
+
 /// A [`SceneRenderer`] with its own offscreen target, reused across frames (what a figure
 /// exporter or benchmark keeps).
 pub struct OffscreenScene {

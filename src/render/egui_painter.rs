@@ -23,7 +23,7 @@ use super::callback::{SceneCallback, texture_sampler_layout};
 
 /// One vertex as the shader reads it (egui's `Vertex`, in a layout this module fixes).
 #[repr(C)]
-#[derive(Clone, Copy, Debug, bytemuck::Pod, bytemuck::Zeroable)]
+#[derive(Clone, Copy, Debug, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
 struct GpuVertex {
     pos: [f32; 2],
     uv: [f32; 2],
@@ -82,6 +82,9 @@ struct Retained {
     clear: egui::Color32,
     /// Each draw of the last painted frame: what it showed and where.
     last: Vec<DrawKey>,
+    /// The last frame's vertices and (mesh-relative) indices, which the keys' ranges index.
+    last_vertices: Vec<GpuVertex>,
+    last_indices: Vec<u32>,
     last_size: [u32; 2],
     /// A texture changed since the last frame (its pixels may show anywhere).
     textures_changed: bool,
@@ -91,12 +94,95 @@ struct Retained {
     clear_quad: (Range<u32>, i32),
 }
 
-/// What one draw showed (a hash of its vertices, indices and texture) and the pixels it can
-/// touch (`[x0, y0, x1, y1]`: its vertices' bounds within its scissor).
-#[derive(Clone, Copy, PartialEq, Eq)]
+/// What one draw showed (a hash of its vertices, indices and texture), the pixels it can touch
+/// (`[x0, y0, x1, y1]`: its vertices' bounds within its scissor), and where its vertices and
+/// indices are in the frame's arrays (empty for a 3D view).
+#[derive(Clone, PartialEq, Eq)]
 struct DrawKey {
     hash: u64,
     footprint: [u32; 4],
+    scissor: [u32; 4],
+    vertices: Range<usize>,
+    indices: Range<usize>,
+}
+
+/// The pixels (`[x0, y0, x1, y1]`, within `scissor`) of the triangles of a mesh that use a
+/// vertex in `changed` (mesh-relative vertex indices).
+fn changed_bounds(
+    vertices: &[GpuVertex],
+    indices: &[u32],
+    changed: Range<usize>,
+    ppp: f32,
+    scissor: [u32; 4],
+) -> [u32; 4] {
+    let (mut x0, mut y0, mut x1, mut y1) = (f32::MAX, f32::MAX, f32::MIN, f32::MIN);
+    for tri in indices.chunks_exact(3) {
+        if tri.iter().any(|&i| changed.contains(&(i as usize))) {
+            for &i in tri {
+                if let Some(v) = vertices.get(i as usize) {
+                    x0 = x0.min(v.pos[0]);
+                    y0 = y0.min(v.pos[1]);
+                    x1 = x1.max(v.pos[0]);
+                    y1 = y1.max(v.pos[1]);
+                }
+            }
+        }
+    }
+    if x0 > x1 {
+        return [0, 0, 0, 0];
+    }
+    let px = |v: f32| (v * ppp).max(0.0);
+    intersect(
+        [
+            px(x0).floor() as u32,
+            px(y0).floor() as u32,
+            px(x1).ceil() as u32,
+            px(y1).ceil() as u32,
+        ],
+        corners(scissor),
+    )
+}
+
+/// What a draw that changed from `old` to `new` must repaint: the pixels of the triangles that
+/// use the vertices between the runs the two meshes share at their start and at their end (a
+/// number that changed inside a panel's mesh repaints that number, not the panel), in the old
+/// frame and in the new one.
+fn draw_damage(
+    old: &DrawKey,
+    old_frame: (&[GpuVertex], &[u32]),
+    new: &DrawKey,
+    new_frame: (&[GpuVertex], &[u32]),
+    ppp: f32,
+) -> [[u32; 4]; 2] {
+    let whole = [old.footprint, new.footprint];
+    if old.hash == u64::MAX || new.hash == u64::MAX || old.scissor != new.scissor {
+        return whole;
+    }
+    let (Some(ov), Some(oi), Some(nv), Some(ni)) = (
+        old_frame.0.get(old.vertices.clone()),
+        old_frame.1.get(old.indices.clone()),
+        new_frame.0.get(new.vertices.clone()),
+        new_frame.1.get(new.indices.clone()),
+    ) else {
+        return whole;
+    };
+    let prefix = ov.iter().zip(nv).take_while(|(a, b)| a == b).count();
+    let room = ov.len().min(nv.len()) - prefix;
+    let suffix = ov
+        .iter()
+        .rev()
+        .zip(nv.iter().rev())
+        .take(room)
+        .take_while(|(a, b)| a == b)
+        .count();
+    if prefix + suffix == ov.len() && ov.len() == nv.len() {
+        // The same vertices, other triangles.
+        return whole;
+    }
+    [
+        changed_bounds(ov, oi, prefix..ov.len() - suffix, ppp, old.scissor),
+        changed_bounds(nv, ni, prefix..nv.len() - suffix, ppp, new.scissor),
+    ]
 }
 
 /// Damage covering more than this share of the target repaints all of it.
@@ -326,6 +412,8 @@ impl EguiMeshPainter {
         self.retained = clear.map(|clear| Retained {
             clear,
             last: Vec::new(),
+            last_vertices: Vec::new(),
+            last_indices: Vec::new(),
             last_size: [0, 0],
             textures_changed: true,
             damage: None,
@@ -561,6 +649,9 @@ impl EguiMeshPainter {
                         keys.push(DrawKey {
                             hash: hash_words(h, bytemuck::cast_slice(&mesh.indices)),
                             footprint: intersect(bounds, corners(sc)),
+                            scissor: sc,
+                            vertices: base_vertex as usize..vertices.len(),
+                            indices: first as usize..indices.len(),
                         });
                     }
                     self.draws.push(Draw::Mesh {
@@ -596,6 +687,9 @@ impl EguiMeshPainter {
                         keys.push(DrawKey {
                             hash: u64::MAX,
                             footprint: intersect(view, corners(sc)),
+                            scissor: sc,
+                            vertices: 0..0,
+                            indices: 0..0,
                         });
                     }
                     self.draws.push(Draw::Scene {
@@ -612,17 +706,21 @@ impl EguiMeshPainter {
         }
         if let Some(r) = &mut self.retained {
             let full = [0, 0, size_px[0], size_px[1]];
-            let changed = |a: &DrawKey, b: &DrawKey| a != b || a.hash == u64::MAX;
+            let changed = |a: &DrawKey, b: &DrawKey| {
+                a.hash != b.hash || a.footprint != b.footprint || a.hash == u64::MAX
+            };
             r.damage = if r.textures_changed || r.last_size != size_px || r.last.len() != keys.len()
             {
                 None
             } else {
+                let old_frame = (r.last_vertices.as_slice(), r.last_indices.as_slice());
+                let new_frame = (vertices.as_slice(), indices.as_slice());
                 let rects = merge_rects(
                     r.last
                         .iter()
                         .zip(&keys)
                         .filter(|(a, b)| changed(a, b))
-                        .flat_map(|(a, b)| [a.footprint, b.footprint])
+                        .flat_map(|(a, b)| draw_damage(a, old_frame, b, new_frame, ppp))
                         .map(|f| intersect(f, full))
                         .collect(),
                 );
@@ -630,6 +728,8 @@ impl EguiMeshPainter {
                 (share <= FULL_REPAINT_SHARE).then_some(rects)
             };
             r.last = keys;
+            r.last_vertices.clone_from(&vertices);
+            r.last_indices.clone_from(&indices);
             r.last_size = size_px;
             r.textures_changed = false;
             // The clear quad: the whole target in the clear colour (egui's white texel).

@@ -277,7 +277,8 @@ fn plot_signals(
     signals: Vec<Signal<'_>>,
     extra: impl FnOnce(&mut PlotUi<'_>),
 ) {
-    ui.label(RichText::new(title).strong());
+    // One line, cut with an ellipsis in a narrow window (hover shows it whole).
+    ui.add(egui::Label::new(RichText::new(title).strong()).truncate());
     let window = time_window(rec, opts);
     let mut plot = Plot::new(id).height(opts.height);
     if opts.show_legend {

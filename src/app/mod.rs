@@ -650,7 +650,7 @@ pub(crate) fn panel_background(visuals: &egui::Visuals) -> egui::Color32 {
 }
 
 /// Makes the panels of `ctx` paint no background (the window's clear colour shows through).
-fn transparent_panels(ctx: &egui::Context) {
+pub(crate) fn transparent_panels(ctx: &egui::Context) {
     if ctx.global_style().visuals.panel_fill != egui::Color32::TRANSPARENT {
         ctx.global_style_mut(|s| s.visuals.panel_fill = egui::Color32::TRANSPARENT);
     }

@@ -258,12 +258,22 @@ impl ShmPresenter {
     }
 
     fn note(&mut self, event: Event) {
-        if let Event::ShmCompletion(done) = event {
-            for s in &mut self.segments {
-                if s.seg == done.shmseg {
+        match event {
+            Event::ShmCompletion(done) => {
+                for s in &mut self.segments {
+                    if s.seg == done.shmseg {
+                        s.in_flight = false;
+                    }
+                }
+            }
+            // A put that failed (the window went away) completes with an error instead; this
+            // connection sends nothing else.
+            Event::Error(_) => {
+                for s in &mut self.segments {
                     s.in_flight = false;
                 }
             }
+            _ => {}
         }
     }
 

@@ -93,17 +93,19 @@ struct RonStorage {
 
 impl RonStorage {
     fn open() -> Option<Self> {
-        let dir = eframe::storage_dir("quadsim")?;
-        let path = dir.join("app.ron");
+        Some(Self::at(eframe::storage_dir("quadsim")?.join("app.ron")))
+    }
+
+    fn at(path: PathBuf) -> Self {
         let kv = std::fs::read_to_string(&path)
             .ok()
             .and_then(|text| ron::from_str(&text).ok())
             .unwrap_or_default();
-        Some(Self {
+        Self {
             path,
             kv,
             dirty: false,
-        })
+        }
     }
 }
 
@@ -252,6 +254,9 @@ impl Runner {
             .or_default()
             .native_pixels_per_point = Some(window.scale_factor() as f32);
         let raw = input.take();
+        if self.app.clear_paints_panels {
+            super::transparent_panels(&ctx);
+        }
         let app = &mut self.app;
         let mut output = ctx.run_ui(raw, |ui| {
             let started = Instant::now();
@@ -323,9 +328,9 @@ impl Runner {
                 }
             }
         } else {
-            // Minimised: nothing to paint; still hand back the textures.
-            let mut delta = output.textures_delta;
-            delta.clear();
+            // Minimised: nothing to paint, but the texture changes must reach the painter.
+            self.painter
+                .update_textures(&self.gpu, &mut output.textures_delta);
         }
         if close {
             self.save();
@@ -474,5 +479,39 @@ pub fn run(
     match runner.error {
         Some(e) => Err(e),
         None => Ok(()),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_settings_file_round_trips_and_keeps_other_keys() {
+        let dir = std::env::temp_dir().join(format!("quadsim-ron-{}", std::process::id()));
+        let path = dir.join("app.ron");
+        let _ = std::fs::remove_dir_all(&dir);
+        // A missing file is an empty store; flushing creates the directory.
+        let mut store = RonStorage::at(path.clone());
+        assert_eq!(eframe::Storage::get_string(&store, "app"), None);
+        eframe::Storage::set_string(&mut store, "app", "(speed: 2.0)".into());
+        eframe::Storage::set_string(&mut store, "window", "eframe's".into());
+        eframe::Storage::flush(&mut store);
+        // Read back as eframe reads its file: a RON map of strings.
+        let text = std::fs::read_to_string(&path).expect("written");
+        let map: HashMap<String, String> = ron::from_str(&text).expect("a RON map");
+        assert_eq!(map.get("app").map(String::as_str), Some("(speed: 2.0)"));
+        let mut again = RonStorage::at(path.clone());
+        assert_eq!(
+            eframe::Storage::get_string(&again, "window").as_deref(),
+            Some("eframe's")
+        );
+        eframe::Storage::remove_string(&mut again, "app");
+        eframe::Storage::flush(&mut again);
+        assert_eq!(
+            eframe::Storage::get_string(&RonStorage::at(path), "app"),
+            None
+        );
+        let _ = std::fs::remove_dir_all(&dir);
     }
 }

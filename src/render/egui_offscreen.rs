@@ -197,6 +197,12 @@ impl EguiOffscreen {
         }
     }
 
+    /// Applies a frame's texture changes without painting it (a minimised window).
+    pub fn update_textures(&mut self, gpu: &GpuContext, delta: &mut egui::TexturesDelta) {
+        self.apply_textures(gpu, delta);
+        self.free_textures(delta);
+    }
+
     /// Frees what `delta` releases and marks it handled.
     fn free_textures(&mut self, delta: &mut egui::TexturesDelta) {
         // The mesh painter frees at its next update.

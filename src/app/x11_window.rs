@@ -344,9 +344,11 @@ impl Runner {
         Ok(())
     }
 
+    /// The next frame: at once, after `delay`, or (no repaint asked for) at the next event.
     fn schedule(&mut self, event_loop: &ActiveEventLoop, delay: Duration) {
         if delay.is_zero() {
             self.repaint_at = None;
+            event_loop.set_control_flow(ControlFlow::Wait);
             if let Some(w) = &self.window {
                 w.request_redraw();
             }
@@ -356,6 +358,8 @@ impl Runner {
             let at = self.repaint_at.map_or(at, |t| t.min(at));
             self.repaint_at = Some(at);
             event_loop.set_control_flow(ControlFlow::WaitUntil(at));
+        } else if self.repaint_at.is_none() {
+            event_loop.set_control_flow(ControlFlow::Wait);
         }
     }
 }
@@ -381,9 +385,10 @@ impl ApplicationHandler<Duration> for Runner {
         }
     }
 
-    fn new_events(&mut self, _event_loop: &ActiveEventLoop, cause: StartCause) {
+    fn new_events(&mut self, event_loop: &ActiveEventLoop, cause: StartCause) {
         if let StartCause::ResumeTimeReached { .. } = cause {
             self.repaint_at = None;
+            event_loop.set_control_flow(ControlFlow::Wait);
             if let Some(w) = &self.window {
                 w.request_redraw();
             }

@@ -164,6 +164,8 @@ struct Runner {
     window: Option<Arc<Window>>,
     state: Option<egui_winit::State>,
     presenter: Option<ShmPresenter>,
+    /// The frame painted last and not yet presented (see `redraw`).
+    pending: Option<wgpu::Texture>,
     /// The X connection until the presenter takes it.
     conn: Option<RustConnection>,
     size_px: [u32; 2],
@@ -281,6 +283,10 @@ impl Runner {
                 }
             }
         }
+        // The frame painted last time (its rasterising overlapped this frame's interface).
+        if let Some(last) = self.pending.take() {
+            self.present(&last, Vec::new())?;
+        }
         let [width, height] = self.size_px;
         if width > 0 && height > 0 {
             let clear = super::panel_background(&ctx.global_style().visuals);
@@ -290,42 +296,14 @@ impl Runner {
                 .paint(&self.gpu, output, self.size_px, clear)
                 .map_err(|e| e.to_string())?;
 
-            self.readback.start(&self.gpu, &texture);
-            // While frames follow each other, the one painted last frame is presented now and
-            // this one next frame: the interface of the next frame is built while the software
-            // rasteriser's threads paint this one. Otherwise (idle next, a screenshot, closing)
-            // this frame is presented at once.
-            let keep = usize::from(repaint_delay.is_zero() && screenshots.is_empty() && !close);
-            while self.readback.pending() > keep {
-                let last = self.readback.pending() == 1;
-                let presenter = self.presenter.as_mut();
-                let want_image = last && !screenshots.is_empty();
-                let done = self
-                    .readback
-                    .finish(&self.gpu, |frame| {
-                        let row = frame.width as usize * 4;
-                        let presented = presenter.map(|p| {
-                            p.present(frame.width, frame.height, |dst| {
-                                for (dst, src) in dst
-                                    .chunks_exact_mut(row)
-                                    .zip(frame.bytes.chunks(frame.stride))
-                                {
-                                    dst.copy_from_slice(&src[..row]);
-                                }
-                            })
-                        });
-                        (presented, want_image.then(|| bgra_image(&frame)))
-                    })
-                    .map_err(|e| e.to_string())?;
-                if let Some((Some(Err(e)), _)) = &done {
-                    return Err(format!("presenting the frame: {e}"));
-                }
-                if let Some((_, Some(image))) = done {
-                    let image = Arc::new(image);
-                    for callback in screenshots.drain(..) {
-                        callback.complete(image.clone());
-                    }
-                }
+            // While frames follow each other, this frame is read back and presented at the
+            // start of the next one's painting, after its interface has been built: the
+            // rasteriser's threads paint this frame meanwhile (reading it back waits for them).
+            // Otherwise (idle next, a screenshot, closing) it is presented at once.
+            if repaint_delay.is_zero() && screenshots.is_empty() && !close {
+                self.pending = Some(texture);
+            } else {
+                self.present(&texture, screenshots)?;
             }
         } else {
             // Minimised: nothing to paint, but the texture changes must reach the painter.
@@ -341,6 +319,45 @@ impl Runner {
             self.save();
         }
         self.schedule(event_loop, repaint_delay);
+        Ok(())
+    }
+
+    /// Reads `texture` back (waiting for its painting), presents it and hands it to the
+    /// screenshot requests.
+    fn present(
+        &mut self,
+        texture: &wgpu::Texture,
+        screenshots: Vec<egui::ScreenshotCallback>,
+    ) -> Result<(), String> {
+        self.readback.start(&self.gpu, texture);
+        let presenter = self.presenter.as_mut();
+        let want_image = !screenshots.is_empty();
+        let done = self
+            .readback
+            .finish(&self.gpu, |frame| {
+                let row = frame.width as usize * 4;
+                let presented = presenter.map(|p| {
+                    p.present(frame.width, frame.height, |dst| {
+                        for (dst, src) in dst
+                            .chunks_exact_mut(row)
+                            .zip(frame.bytes.chunks(frame.stride))
+                        {
+                            dst.copy_from_slice(&src[..row]);
+                        }
+                    })
+                });
+                (presented, want_image.then(|| bgra_image(&frame)))
+            })
+            .map_err(|e| e.to_string())?;
+        if let Some((Some(Err(e)), _)) = &done {
+            return Err(format!("presenting the frame: {e}"));
+        }
+        if let Some((_, Some(image))) = done {
+            let image = Arc::new(image);
+            for callback in screenshots {
+                callback.complete(image.clone());
+            }
+        }
         Ok(())
     }
 
@@ -470,6 +487,7 @@ pub fn run(
         window: None,
         state: None,
         presenter: None,
+        pending: None,
         conn: Some(conn),
         size_px: [0, 0],
         storage,

@@ -233,9 +233,9 @@ impl GpuContext {
 }
 
 /// Reads a window's frames back to the CPU through buffers kept between frames (no 3.7 MB
-/// allocation, page faults and zeroing per frame), pipelined: [`TextureReadback::start`] queues
-/// the copy of a frame, [`TextureReadback::finish`] waits for the oldest queued one only, so the
-/// next frame can be built while the GPU (a software rasteriser's threads) paints this one.
+/// allocation, page faults and zeroing per frame): [`TextureReadback::start`] queues the copy of
+/// a frame (after everything submitted before), [`TextureReadback::finish`] waits for the oldest
+/// queued copy only.
 #[derive(Default)]
 pub struct TextureReadback {
     free: Vec<wgpu::Buffer>,

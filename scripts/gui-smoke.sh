@@ -33,9 +33,11 @@ rm -f "$out"
 # default is quadsim's own window presenting through MIT-SHM (src/app/x11_window.rs);
 # QUADSIM_PRESENT=swapchain is eframe's window (a GPU, Wayland).
 for present in shm swapchain; do
+# Frames for the key-press run: enough to outlast the window's start and the press (a paused
+# frame of the MIT-SHM window, which repaints only what changed, takes a few milliseconds).
 case "$present" in
-    shm) expect="through MIT-SHM" ;;
-    swapchain) expect="Vulkan swapchain" ;;
+    shm) expect="through MIT-SHM"; input_frames=1500 ;;
+    swapchain) expect="Vulkan swapchain"; input_frames=400 ;;
 esac
 export QUADSIM_PRESENT="$present"
 rm -f "$out"
@@ -69,7 +71,7 @@ PY
 cat > "$XDG_RUNTIME_DIR/gui-smoke-input.sh" <<'SH'
 #!/usr/bin/env bash
 set -euo pipefail
-"$1" gui paper-tracking --frames 400 > "$2" 2>&1 &
+"$1" gui paper-tracking --frames "$3" > "$2" 2>&1 &
 app=$!
 window=$(xdotool search --sync --name "quadsim" | head -n 1)
 sleep 1
@@ -79,14 +81,14 @@ wait "$app"
 SH
 chmod +x "$XDG_RUNTIME_DIR/gui-smoke-input.sh"
 log="$(mktemp)"
-timeout 120 xvfb-run -a -s "-screen 0 1280x800x24" "$XDG_RUNTIME_DIR/gui-smoke-input.sh" "$bin" "$log"
-python3 - "$log" <<'PY'
+timeout 120 xvfb-run -a -s "-screen 0 1280x800x24" "$XDG_RUNTIME_DIR/gui-smoke-input.sh" "$bin" "$log" "$input_frames"
+python3 - "$log" "$input_frames" <<'PY'
 import re, sys
 text = open(sys.argv[1]).read()
 m = re.search(r"sim t = ([0-9.]+) s", text)
 assert m, f"gui-smoke: no frame summary in the output:\n{text}"
 t = float(m.group(1))
 assert t > 0.0, f"gui-smoke: Space did not start the simulation (sim t = {t})"
-print(f"gui-smoke: OK, Space started the simulation (sim t = {t:.2f} s after 400 frames)")
+print(f"gui-smoke: OK, Space started the simulation (sim t = {t:.2f} s after {sys.argv[2]} frames)")
 PY
 done

@@ -174,61 +174,22 @@ impl GpuContext {
     /// Copies a single-sample [`OFFSCREEN_FORMAT`] texture back to the CPU (rows padded to
     /// wgpu's copy alignment on the GPU, unpadded in the result).
     pub fn read_texture(&self, texture: &wgpu::Texture) -> Result<RgbaImage, RenderError> {
-        let (width, height) = (texture.width(), texture.height());
-        let unpadded = width * 4;
-        let align = wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
-        let padded = unpadded.div_ceil(align) * align;
-        let buffer = self.device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("readback"),
-            size: u64::from(padded) * u64::from(height),
-            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-            mapped_at_creation: false,
-        });
-        let mut encoder = self
-            .device
-            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
-                label: Some("readback"),
-            });
-        encoder.copy_texture_to_buffer(
-            texture.as_image_copy(),
-            wgpu::TexelCopyBufferInfo {
-                buffer: &buffer,
-                layout: wgpu::TexelCopyBufferLayout {
-                    offset: 0,
-                    bytes_per_row: Some(padded),
-                    rows_per_image: None,
-                },
-            },
-            texture.size(),
-        );
-        self.queue.submit([encoder.finish()]);
-        let slice = buffer.slice(..);
-        let (tx, rx) = std::sync::mpsc::channel();
-        slice.map_async(wgpu::MapMode::Read, move |r| {
-            // The receiver lives until recv below returns.
-            let _ = tx.send(r);
-        });
-        self.device
-            .poll(wgpu::PollType::wait_indefinitely())
-            .map_err(|e| RenderError::Readback(e.to_string()))?;
-        rx.recv()
-            .map_err(|e| RenderError::Readback(e.to_string()))?
-            .map_err(|e| RenderError::Readback(e.to_string()))?;
-        let mut pixels = Vec::with_capacity((unpadded * height) as usize);
-        {
-            let view = slice
-                .get_mapped_range()
-                .map_err(|e| RenderError::Readback(e.to_string()))?;
-            for row in view.chunks(padded as usize) {
-                pixels.extend_from_slice(&row[..unpadded as usize]);
-            }
-        }
-        buffer.unmap();
-        Ok(RgbaImage {
-            width,
-            height,
-            pixels,
-        })
+        let mut readback = TextureReadback::default();
+        readback.start(self, texture);
+        readback
+            .finish(self, |frame| {
+                let row = frame.width as usize * 4;
+                let mut pixels = Vec::with_capacity(row * frame.height as usize);
+                for src in frame.bytes.chunks(frame.stride) {
+                    pixels.extend_from_slice(&src[..row]);
+                }
+                RgbaImage {
+                    width: frame.width,
+                    height: frame.height,
+                    pixels,
+                }
+            })?
+            .ok_or_else(|| RenderError::Readback("no frame queued".into()))
     }
 }
 

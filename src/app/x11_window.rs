@@ -329,12 +329,11 @@ impl Runner {
         texture: &wgpu::Texture,
         screenshots: Vec<egui::ScreenshotCallback>,
     ) -> Result<(), String> {
-        self.readback.start(&self.gpu, texture);
         let presenter = self.presenter.as_mut();
         let want_image = !screenshots.is_empty();
-        let done = self
+        let (presented, image) = self
             .readback
-            .finish(&self.gpu, |frame| {
+            .read(&self.gpu, texture, |frame| {
                 let row = frame.width as usize * 4;
                 let presented = presenter.map(|p| {
                     p.present(frame.width, frame.height, |dst| {
@@ -349,10 +348,10 @@ impl Runner {
                 (presented, want_image.then(|| bgra_image(&frame)))
             })
             .map_err(|e| e.to_string())?;
-        if let Some((Some(Err(e)), _)) = &done {
+        if let Some(Err(e)) = presented {
             return Err(format!("presenting the frame: {e}"));
         }
-        if let Some((_, Some(image))) = done {
+        if let Some(image) = image {
             let image = Arc::new(image);
             for callback in screenshots {
                 callback.complete(image.clone());

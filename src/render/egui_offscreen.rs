@@ -103,8 +103,7 @@ impl EguiOffscreen {
                 pass as f64 * 0.1,
                 &mut ui_fn,
             )?;
-            self.apply_textures(gpu, &out.textures_delta);
-            self.free_textures(&mut out.textures_delta);
+            self.update_textures(gpu, &mut out.textures_delta);
         }
         let texture = self.frame_at(
             gpu,
@@ -197,7 +196,7 @@ impl EguiOffscreen {
         }
     }
 
-    /// Applies a frame's texture changes without painting it (a minimised window).
+    /// Applies a frame's texture changes without painting it (a layout pass, a minimised window).
     pub fn update_textures(&mut self, gpu: &GpuContext, delta: &mut egui::TexturesDelta) {
         self.apply_textures(gpu, delta);
         self.free_textures(delta);
@@ -265,7 +264,7 @@ impl EguiOffscreen {
         let [width, height] = size_px;
         let max = gpu.device.limits().max_texture_dimension_2d;
         if width == 0 || height == 0 || width > max || height > max {
-            output.textures_delta.clear();
+            self.update_textures(gpu, &mut output.textures_delta);
             return Err(RenderError::Size(width, height));
         }
         self.apply_textures(gpu, &output.textures_delta);

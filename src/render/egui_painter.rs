@@ -106,27 +106,15 @@ struct DrawKey {
     indices: Range<usize>,
 }
 
-/// The pixels (`[x0, y0, x1, y1]`, within `scissor`) of the triangles of a mesh that use a
-/// vertex in `changed` (mesh-relative vertex indices).
-fn changed_bounds(
-    vertices: &[GpuVertex],
-    indices: &[u32],
-    changed: Range<usize>,
-    ppp: f32,
-    scissor: [u32; 4],
-) -> [u32; 4] {
+/// The pixels `[x0, y0, x1, y1]` covered by `points` (points, at `ppp` pixels per point) within
+/// `scissor`; empty without points.
+fn pixel_bounds(points: impl Iterator<Item = [f32; 2]>, ppp: f32, scissor: [u32; 4]) -> [u32; 4] {
     let (mut x0, mut y0, mut x1, mut y1) = (f32::MAX, f32::MAX, f32::MIN, f32::MIN);
-    for tri in indices.chunks_exact(3) {
-        if tri.iter().any(|&i| changed.contains(&(i as usize))) {
-            for &i in tri {
-                if let Some(v) = vertices.get(i as usize) {
-                    x0 = x0.min(v.pos[0]);
-                    y0 = y0.min(v.pos[1]);
-                    x1 = x1.max(v.pos[0]);
-                    y1 = y1.max(v.pos[1]);
-                }
-            }
-        }
+    for [x, y] in points {
+        x0 = x0.min(x);
+        y0 = y0.min(y);
+        x1 = x1.max(x);
+        y1 = y1.max(y);
     }
     if x0 > x1 {
         return [0, 0, 0, 0];
@@ -141,6 +129,24 @@ fn changed_bounds(
         ],
         corners(scissor),
     )
+}
+
+/// The pixels (`[x0, y0, x1, y1]`, within `scissor`) of the triangles of a mesh that use a
+/// vertex in `changed` (mesh-relative vertex indices).
+fn changed_bounds(
+    vertices: &[GpuVertex],
+    indices: &[u32],
+    changed: Range<usize>,
+    ppp: f32,
+    scissor: [u32; 4],
+) -> [u32; 4] {
+    let touched = indices
+        .chunks_exact(3)
+        .filter(|tri| tri.iter().any(|&i| changed.contains(&(i as usize))))
+        .flatten()
+        .filter_map(|&i| vertices.get(i as usize))
+        .map(|v| v.pos);
+    pixel_bounds(touched, ppp, scissor)
 }
 
 /// What a draw that changed from `old` to `new` must repaint: the pixels of the triangles that
@@ -626,21 +632,7 @@ impl EguiMeshPainter {
                     indices.extend_from_slice(&mesh.indices);
                     if self.retained.is_some() {
                         let new = &vertices[base_vertex as usize..];
-                        let (mut x0, mut y0, mut x1, mut y1) =
-                            (f32::MAX, f32::MAX, f32::MIN, f32::MIN);
-                        for v in new {
-                            x0 = x0.min(v.pos[0]);
-                            y0 = y0.min(v.pos[1]);
-                            x1 = x1.max(v.pos[0]);
-                            y1 = y1.max(v.pos[1]);
-                        }
-                        let px = |v: f32, max: u32| (v * ppp).clamp(0.0, max as f32);
-                        let bounds = [
-                            px(x0, size_px[0]).floor() as u32,
-                            px(y0, size_px[1]).floor() as u32,
-                            px(x1, size_px[0]).ceil() as u32,
-                            px(y1, size_px[1]).ceil() as u32,
-                        ];
+                        let footprint = pixel_bounds(new.iter().map(|v| v.pos), ppp, sc);
                         let texture = match mesh.texture_id {
                             TextureId::Managed(n) => n,
                             TextureId::User(n) => n ^ (1 << 63),
@@ -648,7 +640,7 @@ impl EguiMeshPainter {
                         let h = hash_words(texture, bytemuck::cast_slice(new));
                         keys.push(DrawKey {
                             hash: hash_words(h, bytemuck::cast_slice(&mesh.indices)),
-                            footprint: intersect(bounds, corners(sc)),
+                            footprint,
                             scissor: sc,
                             vertices: base_vertex as usize..vertices.len(),
                             indices: first as usize..indices.len(),
@@ -728,8 +720,6 @@ impl EguiMeshPainter {
                 (share <= FULL_REPAINT_SHARE).then_some(rects)
             };
             r.last = keys;
-            r.last_vertices.clone_from(&vertices);
-            r.last_indices.clone_from(&indices);
             r.last_size = size_px;
             r.textures_changed = false;
             // The clear quad: the whole target in the clear colour (egui's white texel).
@@ -771,6 +761,12 @@ impl EguiMeshPainter {
         }
         if !index_bytes.is_empty() {
             queue.write_buffer(&self.index_buffer, 0, index_bytes);
+        }
+        // Keep this frame's arrays for the next frame's comparison (the last frame's become the
+        // scratch: no copy).
+        if let Some(r) = &mut self.retained {
+            std::mem::swap(&mut r.last_vertices, &mut vertices);
+            std::mem::swap(&mut r.last_indices, &mut indices);
         }
         (self.vertices, self.indices) = (vertices, indices);
         extra

@@ -174,43 +174,26 @@ impl GpuContext {
     /// Copies a single-sample [`OFFSCREEN_FORMAT`] texture back to the CPU (rows padded to
     /// wgpu's copy alignment on the GPU, unpadded in the result).
     pub fn read_texture(&self, texture: &wgpu::Texture) -> Result<RgbaImage, RenderError> {
-        let mut readback = TextureReadback::default();
-        readback.start(self, texture);
-        readback
-            .finish(self, |frame| {
-                let row = frame.width as usize * 4;
-                let mut pixels = Vec::with_capacity(row * frame.height as usize);
-                for src in frame.bytes.chunks(frame.stride) {
-                    pixels.extend_from_slice(&src[..row]);
-                }
-                RgbaImage {
-                    width: frame.width,
-                    height: frame.height,
-                    pixels,
-                }
-            })?
-            .ok_or_else(|| RenderError::Readback("no frame queued".into()))
+        TextureReadback::default().read(self, texture, |frame| {
+            let row = frame.width as usize * 4;
+            let mut pixels = Vec::with_capacity(row * frame.height as usize);
+            for src in frame.bytes.chunks(frame.stride) {
+                pixels.extend_from_slice(&src[..row]);
+            }
+            RgbaImage {
+                width: frame.width,
+                height: frame.height,
+                pixels,
+            }
+        })
     }
 }
 
-/// Reads a window's frames back to the CPU through buffers kept between frames (no 3.7 MB
-/// allocation, page faults and zeroing per frame): [`TextureReadback::start`] queues the copy of
-/// a frame (after everything submitted before), [`TextureReadback::finish`] waits for the oldest
-/// queued copy only.
+/// Reads a window's frames back to the CPU through a buffer kept between frames of one size (no
+/// 3.7 MB allocation, page faults and zeroing per frame).
 #[derive(Default)]
 pub struct TextureReadback {
-    free: Vec<wgpu::Buffer>,
-    pending: std::collections::VecDeque<PendingRead>,
-}
-
-/// A queued copy of one frame.
-struct PendingRead {
-    buffer: wgpu::Buffer,
-    width: u32,
-    height: u32,
-    stride: u32,
-    submission: wgpu::SubmissionIndex,
-    mapped: std::sync::mpsc::Receiver<Result<(), wgpu::BufferAsyncError>>,
+    buffer: Option<wgpu::Buffer>,
 }
 
 /// One frame read back: its size and rows.
@@ -226,25 +209,31 @@ pub struct FrameRows<'a> {
 }
 
 impl TextureReadback {
-    /// Frames queued and not yet finished.
-    pub fn pending(&self) -> usize {
-        self.pending.len()
-    }
-
-    /// Queues the copy of the 4-byte-per-texel `texture` (after everything submitted before).
-    pub fn start(&mut self, gpu: &GpuContext, texture: &wgpu::Texture) {
+    /// Copies the 4-byte-per-texel `texture` back (after everything submitted before), waits for
+    /// the copy and hands the rows to `rows`.
+    pub fn read<R>(
+        &mut self,
+        gpu: &GpuContext,
+        texture: &wgpu::Texture,
+        rows: impl FnOnce(FrameRows<'_>) -> R,
+    ) -> Result<R, RenderError> {
+        let error = |e: &dyn std::fmt::Display| RenderError::Readback(e.to_string());
         let (width, height) = (texture.width(), texture.height());
         let align = wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
         let stride = (width * 4).div_ceil(align) * align;
         let size = u64::from(stride) * u64::from(height);
-        let buffer = match self.free.iter().position(|b| b.size() == size) {
-            Some(i) => self.free.swap_remove(i),
-            None => gpu.device.create_buffer(&wgpu::BufferDescriptor {
-                label: Some("frame readback"),
-                size,
-                usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-                mapped_at_creation: false,
-            }),
+        let buffer = match &self.buffer {
+            Some(b) if b.size() == size => b.clone(),
+            _ => {
+                let b = gpu.device.create_buffer(&wgpu::BufferDescriptor {
+                    label: Some("frame readback"),
+                    size,
+                    usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+                    mapped_at_creation: false,
+                });
+                self.buffer = Some(b.clone());
+                b
+            }
         };
         let mut encoder = gpu
             .device
@@ -266,54 +255,30 @@ impl TextureReadback {
         let submission = gpu.queue.submit([encoder.finish()]);
         let (tx, mapped) = std::sync::mpsc::channel();
         buffer.slice(..).map_async(wgpu::MapMode::Read, move |r| {
+            // The receiver lives until recv below returns.
             let _ = tx.send(r);
         });
-        self.pending.push_back(PendingRead {
-            buffer,
-            width,
-            height,
-            stride,
-            submission,
-            mapped,
-        });
-    }
-
-    /// Waits for the oldest queued frame and hands it to `rows`; `None` when none is queued.
-    pub fn finish<R>(
-        &mut self,
-        gpu: &GpuContext,
-        rows: impl FnOnce(FrameRows<'_>) -> R,
-    ) -> Result<Option<R>, RenderError> {
-        let Some(read) = self.pending.pop_front() else {
-            return Ok(None);
-        };
-        let error = |e: &dyn std::fmt::Display| RenderError::Readback(e.to_string());
         gpu.device
             .poll(wgpu::PollType::Wait {
-                submission_index: Some(read.submission.clone()),
+                submission_index: Some(submission),
                 timeout: None,
             })
             .map_err(|e| error(&e))?;
-        read.mapped
+        mapped
             .recv()
             .map_err(|e| error(&e))?
             .map_err(|e| error(&e))?;
         let result = {
-            let view = read
-                .buffer
-                .slice(..)
-                .get_mapped_range()
-                .map_err(|e| error(&e))?;
+            let view = buffer.slice(..).get_mapped_range().map_err(|e| error(&e))?;
             rows(FrameRows {
-                width: read.width,
-                height: read.height,
-                stride: read.stride as usize,
+                width,
+                height,
+                stride: stride as usize,
                 bytes: &view,
             })
         };
-        read.buffer.unmap();
-        self.free.push(read.buffer);
-        Ok(Some(result))
+        buffer.unmap();
+        Ok(result)
     }
 }
 

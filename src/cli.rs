@@ -83,6 +83,9 @@ pub enum Command {
         /// Print this built-in scenario's TOML.
         name: Option<String>,
     },
+    /// Print every scenario setting (path, unit, allowed values, default, live or reset, help)
+    /// as a Markdown table: the README's scenario-format table.
+    Settings,
     /// Open the interactive app (the default with no subcommand).
     #[cfg(feature = "gui")]
     Gui(quadsim::app::native::GuiArgs),
@@ -175,6 +178,10 @@ pub fn dispatch(cli: Cli) -> Result<(), CliError> {
         #[cfg(feature = "gui")]
         Command::Figures(a) => figures(&a),
         Command::Scenarios { name } => scenarios(name.as_deref()),
+        Command::Settings => {
+            print!("{}", Scenario::settings_table());
+            Ok(())
+        }
     }
 }
 
@@ -417,7 +424,12 @@ fn learn(args: &LearnArgs) -> Result<(), CliError> {
         })
         .filter(|p| !p.starts_with("<embedded>"))
         .unwrap_or_else(|| PathBuf::from("learned-weights.json"));
-    let weights = sim.weights();
+    let weights = sim.weights().ok_or_else(|| {
+        CliError::input(format!(
+            "learn writes critic weights, but controller kind \"{}\" has no critics",
+            scenario.controller.kind_name()
+        ))
+    })?;
     let text =
         serde_json::to_string_pretty(&weights).map_err(|e| CliError::input(e.to_string()))?;
     let mut w = create(&path)?;
@@ -452,10 +464,18 @@ fn fmt_list(v: &[f64]) -> String {
 
 fn compare(common: &CommonArgs) -> Result<(), CliError> {
     let base = load(common, DEFAULT_SCENARIO)?;
-    let mut with = base.clone();
-    with.controller.observers.enabled = true;
-    let mut without = base.clone();
-    without.controller.observers.enabled = false;
+    let observers = |on: bool| {
+        let mut s = base.clone();
+        let o = s.controller.observers_mut()?;
+        o.enabled = on;
+        Some(s)
+    };
+    let (Some(with), Some(without)) = (observers(true), observers(false)) else {
+        return Err(CliError::input(format!(
+            "compare runs the scenario with and without the disturbance observers, but controller kind \"{}\" has none",
+            base.controller.kind_name()
+        )));
+    };
     let a = simulate(&with, common.quiet, "with observers")?;
     // Without observers the run may leave its limits: report that as its result.
     let b = simulate(&without, common.quiet, "without observers");

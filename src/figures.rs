@@ -215,7 +215,13 @@ pub fn paper_runs(mut progress: impl FnMut(&str, f64)) -> Result<[FigureRun; 3],
     let mut sim = Simulation::new(&learning)?;
     let total = learning.run.duration + 80.0;
     sim.run_to_end(|t| progress("learning", t / total))?;
-    let weights: CriticWeights = sim.weights();
+    let weights: CriticWeights = sim.weights().ok_or_else(|| {
+        SimError::from(crate::scenario::ScenarioError::Invalid {
+            field: "scenario".into(),
+            value: "paper-learning".into(),
+            reason: "the learning scenario's controller has no critics".into(),
+        })
+    })?;
     let learned = FigureRun::from_sim(&sim);
     let mut runs = Vec::new();
     for (k, (name, observers)) in [("tracking", true), ("no-observers", false)]
@@ -223,7 +229,9 @@ pub fn paper_runs(mut progress: impl FnMut(&str, f64)) -> Result<[FigureRun; 3],
         .enumerate()
     {
         let mut s = Scenario::builtin("paper-tracking").map_err(SimError::from)?;
-        s.controller.observers.enabled = observers;
+        if let Some(o) = s.controller.observers_mut() {
+            o.enabled = observers;
+        }
         if !observers {
             s.name = "paper-no-observers".into();
         }

@@ -12,6 +12,7 @@ pub mod model;
 pub mod reference;
 pub mod scenario;
 pub mod share;
+pub mod settings;
 pub mod sim;
 pub mod telemetry;
 pub mod web_state;

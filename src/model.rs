@@ -15,6 +15,7 @@
 //! With z up and tau = r x F, eq. 11's signs put rotor 1 on -x_B, 3 on +x_B, 2 on +y_B, 4 on -y_B.
 //! tau_x = K_t l (u2 - u4), tau_y = K_t l (u1 - u3), tau_z = K_o (u1 - u2 + u3 - u4).
 
+use crate::settings::{Describe, Range, Setting, Visitor};
 use crate::math::DetMath;
 use nalgebra::{Matrix3, Matrix4, Vector3, Vector4};
 use serde::{Deserialize, Serialize};
@@ -66,6 +67,50 @@ impl Default for Vehicle {
             drag: [0.012, 0.012, 0.012],
             motor_bandwidth: None,
         }
+    }
+}
+
+impl Describe for Vehicle {
+    fn describe(&mut self, v: &mut dyn Visitor) {
+        const MASS: Setting = Setting::new("mass", "mass m", "vehicle mass (Table 1: 1.79)")
+            .unit("kg")
+            .range(Range::positive(1e3));
+        const GRAVITY: Setting = Setting::new("gravity", "gravity g", "gravitational acceleration")
+            .unit("m/s²")
+            .range(Range::closed(0.0, 100.0));
+        const ARM_LENGTH: Setting =
+            Setting::new("arm_length", "arm length l", "rotor to centre distance")
+                .unit("m")
+                .range(Range::positive(10.0));
+        const K_T: Setting = Setting::new("k_t", "lift K_t", "thrust of one rotor at full PWM")
+            .unit("N")
+            .range(Range::positive(1e4));
+        const K_O: Setting =
+            Setting::new("k_o", "reaction K_o", "yaw torque of one rotor at full PWM")
+                .unit("N·m")
+                .range(Range::positive(1e3));
+        const INERTIA: Setting =
+            Setting::new("inertia", "inertia I", "diagonal of the inertia matrix")
+                .unit("kg·m²")
+                .range(Range::positive(1e3));
+        const DRAG: Setting = Setting::new("drag", "drag k", "diagonal of the translational drag")
+            .unit("N·s/m")
+            .range(Range::closed(0.0, 1e3));
+        const MOTOR_BANDWIDTH: Setting = Setting::new(
+            "motor_bandwidth",
+            "motor bandwidth",
+            "B_w of the motor lag (eq. 9); absent: instantaneous motors (eq. 10)",
+        )
+        .unit("rad/s")
+        .range(Range::positive(1e4));
+        v.number(&MASS, &mut self.mass);
+        v.number(&GRAVITY, &mut self.gravity);
+        v.number(&ARM_LENGTH, &mut self.arm_length);
+        v.number(&K_T, &mut self.k_t);
+        v.number(&K_O, &mut self.k_o);
+        v.numbers(&INERTIA, &mut self.inertia);
+        v.numbers(&DRAG, &mut self.drag);
+        v.optional_number(&MOTOR_BANDWIDTH, &mut self.motor_bandwidth, 50.0);
     }
 }
 

@@ -6,10 +6,12 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use crate::control::adp::{AdpConfig, CriticWeights, WeightInit};
+use crate::control::ControllerSpec;
+use crate::control::adp::CriticWeights;
 use crate::disturbance::DisturbanceSpec;
 use crate::model::Vehicle;
 use crate::reference::ReferenceSpec;
+use crate::settings::{self, Describe, Range, Setting, Visitor};
 
 /// Initial state of the vehicle.
 #[derive(Clone, Debug, PartialEq, Default, Serialize, Deserialize)]
@@ -152,9 +154,9 @@ pub struct Scenario {
     /// Compound disturbances.
     #[serde(default)]
     pub disturbance: DisturbanceSpec,
-    /// The controller.
+    /// The controller: `kind` and its settings.
     #[serde(default)]
-    pub controller: AdpConfig,
+    pub controller: ControllerSpec,
     /// Integration.
     #[serde(default)]
     pub integrator: IntegratorConfig,
@@ -169,6 +171,193 @@ pub struct Scenario {
     /// Directory that relative paths (weights file) are resolved against; not part of the file.
     #[serde(skip)]
     pub base_dir: Option<PathBuf>,
+}
+
+impl InitialState {
+    /// Largest initial |phi| and |theta|, rad.
+    const MAX_TILT: f64 = 1.5;
+}
+
+impl Describe for InitialState {
+    fn describe(&mut self, v: &mut dyn Visitor) {
+        const POSITION: Setting = Setting::new("position", "position", "initial position")
+            .unit("m")
+            .range(Range::symmetric(1e4))
+            .reset();
+        const VELOCITY: Setting = Setting::new("velocity", "velocity", "initial velocity")
+            .unit("m/s")
+            .range(Range::symmetric(1e3))
+            .reset();
+        const ATTITUDE: Setting = Setting::new(
+            "attitude",
+            "attitude Θ",
+            "initial Euler angles [phi, theta, psi]; roll and pitch at most 1.5 in magnitude",
+        )
+        .unit("rad")
+        .range(Range::symmetric(100.0))
+        .reset();
+        const BODY_RATES: Setting = Setting::new("body_rates", "body rates ω", "initial body rates")
+            .unit("rad/s")
+            .range(Range::symmetric(1e3))
+            .reset();
+        v.numbers(&POSITION, &mut self.position);
+        v.numbers(&VELOCITY, &mut self.velocity);
+        v.numbers(&ATTITUDE, &mut self.attitude);
+        for k in 0..2 {
+            let tilt = Range::symmetric(Self::MAX_TILT);
+            v.constraint(&ATTITUDE, Some(k), self.attitude[k], tilt);
+        }
+        v.numbers(&BODY_RATES, &mut self.body_rates);
+    }
+}
+
+impl Describe for IntegratorConfig {
+    fn describe(&mut self, v: &mut dyn Visitor) {
+        const DT: Setting = Setting::new("dt", "step dt", "fixed RK4 step of the closed loop")
+            .unit("s")
+            .range(Range::closed(1e-6, 0.02));
+        const CONTROLLER_RATE: Setting = Setting::new(
+            "controller_rate",
+            "controller rate",
+            "sample the controller at this rate with a zero-order hold (at most 1/dt); absent: continuous",
+        )
+        .unit("Hz")
+        .range(Range::closed(1.0, 1e6))
+        .reset();
+        v.number(&DT, &mut self.dt);
+        v.optional_number(&CONTROLLER_RATE, &mut self.controller_rate, 500.0);
+        if let Some(rate) = self.controller_rate
+            && self.dt > 0.0
+        {
+            v.constraint(&CONTROLLER_RATE, None, rate, Range::closed(1.0, 1.0 / self.dt));
+        }
+    }
+}
+
+impl RunConfig {
+    /// The settings of the run, then the bounds that depend on the integration step `dt`.
+    fn describe_with_step(&mut self, v: &mut dyn Visitor, dt: f64) {
+        self.describe(v);
+        if dt.is_finite() && dt > 0.0 {
+            v.constraint(&Self::RECORD_RATE, None, self.record_rate, Range::positive(1.0 / dt));
+            v.constraint(&Self::DURATION, None, self.duration, Range::closed(dt, 1e5));
+        }
+    }
+    const DURATION: Setting = Setting::new("duration", "horizon", "simulated time (at least one step)")
+        .unit("s")
+        .range(Range::positive(1e5));
+    const RECORD_RATE: Setting = Setting::new(
+        "record_rate",
+        "record rate",
+        "rate of the recorded samples (at most 1/dt)",
+    )
+    .unit("Hz")
+    .range(Range::positive(1e6));
+}
+
+impl Describe for RunConfig {
+    fn describe(&mut self, v: &mut dyn Visitor) {
+        const STEADY: Setting = Setting::new(
+            "steady_window_start",
+            "steady window start",
+            "start of the steady window of the metrics; absent: half the horizon",
+        )
+        .unit("s")
+        .range(Range::closed(0.0, 1e5));
+        const ESTIMATION: Setting = Setting::new(
+            "estimation_window_start",
+            "estimation window start",
+            "start of the window of the estimation metrics; absent: 2 s, or a tenth of a shorter horizon",
+        )
+        .unit("s")
+        .range(Range::closed(0.0, 1e5));
+        v.number(&Self::DURATION, &mut self.duration);
+        v.number(&Self::RECORD_RATE, &mut self.record_rate);
+        v.optional_number(&STEADY, &mut self.steady_window_start, 0.5 * self.duration);
+        v.optional_number(&ESTIMATION, &mut self.estimation_window_start, 2.0);
+        let window = Range::closed(0.0, self.duration.max(0.0));
+        if self.duration.is_finite() {
+            for (s, start) in [
+                (&STEADY, self.steady_window_start),
+                (&ESTIMATION, self.estimation_window_start),
+            ] {
+                if let Some(t) = start {
+                    v.constraint(s, None, t, window);
+                }
+            }
+        }
+    }
+}
+
+impl Describe for LimitConfig {
+    fn describe(&mut self, v: &mut dyn Visitor) {
+        const MAX_TILT: Setting = Setting::new(
+            "max_tilt",
+            "max tilt",
+            "largest |phi| and |theta| (Assumption 1: below pi/2)",
+        )
+        .unit("rad")
+        .range(Range::positive(std::f64::consts::FRAC_PI_2));
+        const MAX_POSITION_ERROR: Setting = Setting::new(
+            "max_position_error",
+            "max position error",
+            "largest position error norm",
+        )
+        .unit("m")
+        .range(Range::positive(1e6));
+        const MAX_BODY_RATE: Setting =
+            Setting::new("max_body_rate", "max body rate", "largest body rate")
+                .unit("rad/s")
+                .range(Range::positive(1e6));
+        const MAX_CONTROLLER_STATE: Setting = Setting::new(
+            "max_controller_state",
+            "max controller state",
+            "largest magnitude of any controller state (weights, observer auxiliaries)",
+        )
+        .range(Range::positive(1e12));
+        v.number(&MAX_TILT, &mut self.max_tilt);
+        v.number(&MAX_POSITION_ERROR, &mut self.max_position_error);
+        v.number(&MAX_BODY_RATE, &mut self.max_body_rate);
+        v.number(&MAX_CONTROLLER_STATE, &mut self.max_controller_state);
+    }
+}
+
+impl Describe for OutputConfig {
+    fn describe(&mut self, v: &mut dyn Visitor) {
+        const CSV: Setting = Setting::new("csv", "CSV file", "time series written by `quadsim run`");
+        const METRICS: Setting =
+            Setting::new("metrics", "metrics file", "metrics JSON written by `quadsim run`");
+        const WEIGHTS: Setting =
+            Setting::new("weights", "weights file", "learned weights written by `quadsim learn`");
+        v.optional_text(&CSV, &mut self.csv);
+        v.optional_text(&METRICS, &mut self.metrics);
+        v.optional_text(&WEIGHTS, &mut self.weights);
+    }
+}
+
+impl Describe for Scenario {
+    fn describe(&mut self, v: &mut dyn Visitor) {
+        const NAME: Setting = Setting::new("name", "name", "used in tables and file names");
+        const DESCRIPTION: Setting = Setting::new("description", "description", "one line");
+        const SEED: Setting = Setting::new(
+            "seed",
+            "seed",
+            "seed of every random draw (the probing signal unless it has its own)",
+        );
+        v.text(&NAME, &mut self.name);
+        v.text(&DESCRIPTION, &mut self.description);
+        v.integer(&SEED, &mut self.seed);
+        v.section("vehicle", "Vehicle", &mut |v| self.vehicle.describe(v));
+        v.section("initial", "Initial state", &mut |v| self.initial.describe(v));
+        v.section("reference", "Reference", &mut |v| self.reference.describe(v));
+        v.section("disturbance", "Disturbances", &mut |v| self.disturbance.describe(v));
+        v.section("controller", "Controller", &mut |v| self.controller.describe(v));
+        v.section("integrator", "Integrator", &mut |v| self.integrator.describe(v));
+        let dt = self.integrator.dt;
+        v.section("run", "Run", &mut |v| self.run.describe_with_step(v, dt));
+        v.section("limits", "Limits", &mut |v| self.limits.describe(v));
+        v.section("output", "Outputs", &mut |v| self.output.describe(v));
+    }
 }
 
 /// A problem with a scenario.
@@ -226,6 +415,10 @@ pub const EMBEDDED_ASSETS: &[(&str, &str)] = &[
         include_str!("../assets/scenarios/figure-eight.toml"),
     ),
     (
+        "scenarios/pd-baseline.toml",
+        include_str!("../assets/scenarios/pd-baseline.toml"),
+    ),
+    (
         "weights/paper-learned.json",
         include_str!("../assets/weights/paper-learned.json"),
     ),
@@ -233,6 +426,18 @@ pub const EMBEDDED_ASSETS: &[(&str, &str)] = &[
 
 /// Name of the scenario a bare `quadsim run` uses.
 pub const DEFAULT_SCENARIO: &str = "paper-tracking";
+
+/// Prefix of a file name that refers to a file compiled into the binary (`builtin:paper-learned`
+/// is `assets/weights/paper-learned.json`), so a scenario that names it runs from any directory.
+pub const BUILTIN_PREFIX: &str = "builtin:";
+
+/// Names of the built-in weight files.
+pub fn builtin_weight_names() -> Vec<&'static str> {
+    EMBEDDED_ASSETS
+        .iter()
+        .filter_map(|(p, _)| p.strip_prefix("weights/").and_then(|p| p.strip_suffix(".json")))
+        .collect()
+}
 
 /// Marker for the base directory of embedded scenarios.
 const EMBEDDED_DIR: &str = "<embedded>/scenarios";
@@ -257,50 +462,6 @@ fn normalise(path: &Path) -> String {
         }
     }
     parts.join("/")
-}
-
-struct Check<'a> {
-    errors: &'a mut Vec<ScenarioError>,
-}
-
-impl Check<'_> {
-    fn fail(&mut self, field: &str, value: impl std::fmt::Display, reason: &str) {
-        self.errors.push(ScenarioError::Invalid {
-            field: field.to_string(),
-            value: value.to_string(),
-            reason: reason.to_string(),
-        });
-    }
-    fn finite(&mut self, field: &str, v: f64) -> bool {
-        if !v.is_finite() {
-            self.fail(field, v, "must be a finite number");
-            return false;
-        }
-        true
-    }
-    fn range(&mut self, field: &str, v: f64, lo: f64, hi: f64, lo_open: bool) {
-        if !self.finite(field, v) {
-            return;
-        }
-        let below = if lo_open { v <= lo } else { v < lo };
-        if below || v > hi {
-            let l = if lo_open { "(" } else { "[" };
-            self.fail(field, v, &format!("allowed range is {l}{lo}, {hi}]"));
-        }
-    }
-    fn positive(&mut self, field: &str, v: f64, hi: f64) {
-        self.range(field, v, 0.0, hi, true);
-    }
-    fn all_finite(&mut self, field: &str, v: &[f64], bound: f64) {
-        for (i, x) in v.iter().enumerate() {
-            self.range(&format!("{field}[{i}]"), *x, -bound, bound, false);
-        }
-    }
-    fn all_positive(&mut self, field: &str, v: &[f64], hi: f64) {
-        for (i, x) in v.iter().enumerate() {
-            self.positive(&format!("{field}[{i}]"), *x, hi);
-        }
-    }
 }
 
 impl Scenario {
@@ -390,6 +551,21 @@ impl Scenario {
     /// Reads a text file the scenario refers to: from disk, or from the embedded assets for built-in
     /// scenarios (and as a fallback when the file is not on disk).
     pub fn read_referenced(&self, path: &str) -> Result<String, ScenarioError> {
+        if let Some(name) = path.strip_prefix(BUILTIN_PREFIX) {
+            return embedded_asset(&format!("weights/{name}.json"))
+                .map(str::to_string)
+                .ok_or_else(|| ScenarioError::Io {
+                    path: path.to_string(),
+                    message: format!(
+                        "no such built-in weights; known: {}",
+                        builtin_weight_names()
+                            .iter()
+                            .map(|n| format!("{BUILTIN_PREFIX}{n}"))
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    ),
+                });
+        }
         let resolved = self.resolve_path(path);
         if let Some(rel) = resolved.to_string_lossy().strip_prefix("<embedded>/") {
             let key = normalise(Path::new(rel));
@@ -406,41 +582,51 @@ impl Scenario {
         })
     }
 
-    /// Loads the weights file named by `controller.weights_file`, if any, checking its length.
+    /// Loads the weights file named by the ADP controller's `weights_file`, if any, checking it.
     pub fn load_weights(&self) -> Result<Option<CriticWeights>, ScenarioError> {
-        let Some(path) = &self.controller.weights_file else {
+        let Some(path) = self.controller.adp().and_then(|c| c.weights_file.as_ref()) else {
             return Ok(None);
         };
+        let field = self
+            .path_of(&crate::control::adp::AdpConfig::WEIGHTS_FILE)
+            .unwrap_or_default();
+        let field = field.as_str();
         let text = self.read_referenced(path)?;
         let w: CriticWeights = serde_json::from_str(&text).map_err(|e| ScenarioError::Parse {
-            origin: format!("controller.weights_file ({path})"),
+            origin: format!("{field} ({path})"),
             message: e.to_string(),
         })?;
-        let field = "controller.weights_file";
-        let mut errors = Vec::new();
-        let mut c = Check {
-            errors: &mut errors,
+        let invalid = |what: &str, value: String, reason: String| ScenarioError::Invalid {
+            field: format!("{field}: {what}"),
+            value,
+            reason,
         };
-        if w.w_c1.len() != crate::telemetry::POSITION_BASIS_LEN {
-            c.fail(
-                &format!("{field}: w_c1"),
-                format!("{} entries", w.w_c1.len()),
-                "must have exactly 9 entries",
-            );
+        for (what, weights, n) in [
+            ("w_c1", &w.w_c1, crate::telemetry::POSITION_BASIS_LEN),
+            ("w_c2", &w.w_c2, crate::telemetry::ATTITUDE_BASIS_LEN),
+        ] {
+            if weights.len() != n {
+                return Err(invalid(
+                    what,
+                    format!("{} entries", weights.len()),
+                    format!("must have exactly {n} entries"),
+                ));
+            }
+            let range = Range::symmetric(1e6);
+            if let Some((i, x)) = weights
+                .iter()
+                .enumerate()
+                .find(|(_, x)| !range.contains(**x))
+            {
+                let reason = if x.is_finite() {
+                    range.reason()
+                } else {
+                    "must be a finite number".into()
+                };
+                return Err(invalid(&format!("{what}[{i}]"), x.to_string(), reason));
+            }
         }
-        if w.w_c2.len() != crate::telemetry::ATTITUDE_BASIS_LEN {
-            c.fail(
-                &format!("{field}: w_c2"),
-                format!("{} entries", w.w_c2.len()),
-                "must have exactly 33 entries",
-            );
-        }
-        c.all_finite(&format!("{field}: w_c1"), &w.w_c1, 1e6);
-        c.all_finite(&format!("{field}: w_c2"), &w.w_c2, 1e6);
-        match errors.into_iter().next() {
-            Some(e) => Err(e),
-            None => Ok(Some(w)),
-        }
+        Ok(Some(w))
     }
 
     /// Every range check; returns the first violation.
@@ -451,357 +637,100 @@ impl Scenario {
         }
     }
 
-    /// Every range violation (for a UI that shows them all beside their fields).
+    /// Every range violation (for a UI that shows them all beside their fields): each described
+    /// setting against its range, then the checks that relate two settings.
     pub fn validation_errors(&self) -> Vec<ScenarioError> {
-        let mut errors = Vec::new();
-        let mut c = Check {
-            errors: &mut errors,
-        };
-        let v = &self.vehicle;
-        c.positive("vehicle.mass", v.mass, 1e3);
-        c.range("vehicle.gravity", v.gravity, 0.0, 100.0, false);
-        c.positive("vehicle.arm_length", v.arm_length, 10.0);
-        c.positive("vehicle.k_t", v.k_t, 1e4);
-        c.positive("vehicle.k_o", v.k_o, 1e3);
-        c.all_positive("vehicle.inertia", &v.inertia, 1e3);
-        for (i, d) in v.drag.iter().enumerate() {
-            c.range(&format!("vehicle.drag[{i}]"), *d, 0.0, 1e3, false);
-        }
-        if let Some(bw) = v.motor_bandwidth {
-            c.positive("vehicle.motor_bandwidth", bw, 1e4);
-        }
-        let i = &self.initial;
-        c.all_finite("initial.position", &i.position, 1e4);
-        c.all_finite("initial.velocity", &i.velocity, 1e3);
-        c.all_finite("initial.body_rates", &i.body_rates, 1e3);
-        for (k, a) in i.attitude.iter().take(2).enumerate() {
-            c.range(&format!("initial.attitude[{k}]"), *a, -1.5, 1.5, false);
-        }
-        c.range("initial.attitude[2]", i.attitude[2], -100.0, 100.0, false);
-
-        match &self.reference {
-            ReferenceSpec::Helix {
-                radius,
-                omega,
-                climb_rate,
-                z0,
-                center,
-                ..
-            } => {
-                c.range("reference.radius", *radius, 0.0, 1e3, false);
-                c.range("reference.omega", *omega, -100.0, 100.0, false);
-                c.range("reference.climb_rate", *climb_rate, -100.0, 100.0, false);
-                c.range("reference.z0", *z0, -1e4, 1e4, false);
-                c.all_finite("reference.center", center, 1e4);
-            }
-            ReferenceSpec::Hover { position, .. } => {
-                c.all_finite("reference.position", position, 1e4);
-            }
-            ReferenceSpec::Circle {
-                center,
-                radius,
-                omega,
-                ..
-            } => {
-                c.all_finite("reference.center", center, 1e4);
-                c.range("reference.radius", *radius, 0.0, 1e3, false);
-                c.range("reference.omega", *omega, -100.0, 100.0, false);
-            }
-            ReferenceSpec::Lissajous {
-                center,
-                amplitude,
-                omega,
-                phase,
-                ..
-            } => {
-                c.all_finite("reference.center", center, 1e4);
-                c.all_finite("reference.amplitude", amplitude, 1e3);
-                c.all_finite("reference.omega", omega, 100.0);
-                c.all_finite("reference.phase", phase, 1e3);
-            }
-        }
-        let yaw = self.reference.yaw();
-        c.range("reference.yaw.value", yaw.value, -100.0, 100.0, false);
-        c.range("reference.yaw.rate", yaw.rate, -10.0, 10.0, false);
-        match &self.disturbance {
-            DisturbanceSpec::None => {}
-            DisturbanceSpec::Constant { force, torque } => {
-                c.all_finite("disturbance.force", force, 1e3);
-                c.all_finite("disturbance.torque", torque, 1e3);
-            }
-            DisturbanceSpec::Paper {
-                force_bias,
-                force_amplitude,
-                torque_bias,
-                torque_amplitude,
-                time_scale,
-            } => {
-                c.all_finite("disturbance.force_bias", force_bias, 1e3);
-                c.range(
-                    "disturbance.force_amplitude",
-                    *force_amplitude,
-                    -1e3,
-                    1e3,
-                    false,
-                );
-                c.all_finite("disturbance.torque_bias", torque_bias, 1e3);
-                c.range(
-                    "disturbance.torque_amplitude",
-                    *torque_amplitude,
-                    -1e3,
-                    1e3,
-                    false,
-                );
-                c.range("disturbance.time_scale", *time_scale, 0.0, 100.0, false);
-            }
-            DisturbanceSpec::Sinusoids {
-                force_bias,
-                force_terms,
-                torque_bias,
-                torque_terms,
-            } => {
-                c.all_finite("disturbance.force_bias", force_bias, 1e3);
-                c.all_finite("disturbance.torque_bias", torque_bias, 1e3);
-                for (name, terms) in [("force_terms", force_terms), ("torque_terms", torque_terms)]
-                {
-                    for (k, s) in terms.iter().enumerate() {
-                        if s.axis > 2 {
-                            c.fail(
-                                &format!("disturbance.{name}[{k}].axis"),
-                                s.axis,
-                                "allowed values are 0, 1, 2",
-                            );
-                        }
-                        c.range(
-                            &format!("disturbance.{name}[{k}].amplitude"),
-                            s.amplitude,
-                            -1e3,
-                            1e3,
-                            false,
-                        );
-                        c.range(
-                            &format!("disturbance.{name}[{k}].omega"),
-                            s.omega,
-                            -1e3,
-                            1e3,
-                            false,
-                        );
-                        c.range(
-                            &format!("disturbance.{name}[{k}].phase"),
-                            s.phase,
-                            -1e3,
-                            1e3,
-                            false,
-                        );
-                    }
-                }
-            }
-        }
-
-        let k = &self.controller;
-        c.range(
-            "controller.observers.position_gain",
-            k.observers.position_gain,
-            0.0,
-            1e4,
-            true,
-        );
-        c.range(
-            "controller.observers.attitude_gain",
-            k.observers.attitude_gain,
-            0.0,
-            1e4,
-            true,
-        );
-        for (name, critic, n) in [
-            ("position_critic", &k.position_critic, 9usize),
-            ("attitude_critic", &k.attitude_critic, 33),
-        ] {
-            c.all_positive(&format!("controller.{name}.q"), &critic.q, 1e6);
-            c.all_positive(&format!("controller.{name}.r"), &critic.r, 1e6);
-            c.range(
-                &format!("controller.{name}.alpha_1"),
-                critic.alpha_1,
-                0.0,
-                1e4,
-                false,
-            );
-            c.range(
-                &format!("controller.{name}.alpha_2"),
-                critic.alpha_2,
-                0.0,
-                1e4,
-                false,
-            );
-            match &critic.initial_weights {
-                WeightInit::Riccati => {}
-                WeightInit::Uniform(w) => c.range(
-                    &format!("controller.{name}.initial_weights"),
-                    *w,
-                    -1e6,
-                    1e6,
-                    false,
-                ),
-                WeightInit::Values(v) => {
-                    if v.len() != n {
-                        c.fail(
-                            &format!("controller.{name}.initial_weights"),
-                            format!("{} entries", v.len()),
-                            &format!("must have exactly {n} entries"),
-                        );
-                    }
-                    c.all_finite(&format!("controller.{name}.initial_weights"), v, 1e6);
-                }
-            }
-        }
-        c.range("controller.alpha_3", k.alpha_3, 0.0, 1e4, false);
-        c.positive(
-            "controller.command_filter.natural_frequency",
-            k.command_filter.natural_frequency,
-            1e3,
-        );
-        c.positive(
-            "controller.command_filter.damping",
-            k.command_filter.damping,
-            100.0,
-        );
-        c.range(
-            "controller.command_filter.max_tilt",
-            k.command_filter.max_tilt,
-            0.0,
-            1.5,
-            true,
-        );
-        let p = &k.probing;
-        c.range(
-            "controller.probing.force_amplitude",
-            p.force_amplitude,
-            0.0,
-            100.0,
-            false,
-        );
-        c.range(
-            "controller.probing.torque_amplitude",
-            p.torque_amplitude,
-            0.0,
-            10.0,
-            false,
-        );
-        if p.sinusoids > crate::control::probing::MAX_SINUSOIDS {
-            c.fail(
-                "controller.probing.sinusoids",
-                p.sinusoids,
-                "allowed range is [0, 8]",
-            );
-        }
-        c.positive("controller.probing.min_frequency", p.min_frequency, 1e3);
-        c.range(
-            "controller.probing.max_frequency",
-            p.max_frequency,
-            p.min_frequency.max(0.0),
-            1e3,
-            false,
-        );
-        c.range(
-            "controller.probing.decay_time",
-            p.decay_time,
-            0.0,
-            1e6,
-            false,
-        );
-        c.range("controller.probing.duration", p.duration, 0.0, 1e6, false);
-
-        c.range("integrator.dt", self.integrator.dt, 1e-6, 0.02, false);
-        if let Some(rate) = self.integrator.controller_rate {
-            c.range(
-                "integrator.controller_rate",
-                rate,
-                1.0,
-                1.0 / self.integrator.dt.max(1e-9),
-                false,
-            );
-        }
-        c.range("run.duration", self.run.duration, 0.0, 1e5, true);
-        if self.run.duration.is_finite()
-            && self.integrator.dt.is_finite()
-            && self.run.duration < self.integrator.dt
-        {
-            c.fail(
-                "run.duration",
-                self.run.duration,
-                "must be at least one step (integrator.dt)",
-            );
-        }
-        c.range(
-            "run.record_rate",
-            self.run.record_rate,
-            0.0,
-            1.0 / self.integrator.dt.max(1e-9),
-            true,
-        );
-        if let Some(v) = self.run.steady_window_start {
-            c.range(
-                "run.steady_window_start",
-                v,
-                0.0,
-                self.run.duration.max(0.0),
-                false,
-            );
-        }
-        if let Some(v) = self.run.estimation_window_start {
-            c.range(
-                "run.estimation_window_start",
-                v,
-                0.0,
-                self.run.duration.max(0.0),
-                false,
-            );
-        }
-        c.range(
-            "limits.max_tilt",
-            self.limits.max_tilt,
-            0.0,
-            std::f64::consts::FRAC_PI_2,
-            true,
-        );
-        c.positive(
-            "limits.max_position_error",
-            self.limits.max_position_error,
-            1e6,
-        );
-        c.positive("limits.max_body_rate", self.limits.max_body_rate, 1e6);
-        c.positive(
-            "limits.max_controller_state",
-            self.limits.max_controller_state,
-            1e12,
-        );
-        errors
+        settings::validation_errors(&mut self.clone(), &[])
     }
 
-    /// The fields whose change cannot take effect in a running simulation (the user must reset):
-    /// the initial state, the critics' initial weights, the weights file, and the sampled-controller
-    /// switch. Everything else applies live.
-    pub fn fields_needing_reset(&self, other: &Scenario) -> Vec<&'static str> {
-        let mut out = Vec::new();
-        if self.initial != other.initial {
-            out.push("initial");
+    /// The settings whose change cannot take effect in a running simulation (the user must reset):
+    /// those described as reset-only whose values differ between `self` and `other`.
+    pub fn fields_needing_reset(&self, other: &Scenario) -> Vec<String> {
+        settings::reset_fields_changed(&mut self.clone(), &mut other.clone())
+    }
+
+    /// A scenario with every setting at its default (the paper's helix, disturbances and
+    /// controller), as a file that names only `name` and `[run] duration` would give.
+    pub fn with_defaults(name: &str) -> Self {
+        Scenario {
+            name: name.to_string(),
+            description: String::new(),
+            seed: 0,
+            vehicle: Vehicle::default(),
+            initial: InitialState::default(),
+            reference: ReferenceSpec::default(),
+            disturbance: DisturbanceSpec::default(),
+            controller: ControllerSpec::default(),
+            integrator: IntegratorConfig::default(),
+            run: RunConfig::default(),
+            limits: LimitConfig::default(),
+            output: OutputConfig::default(),
+            base_dir: None,
         }
-        if self.controller.position_critic.initial_weights
-            != other.controller.position_critic.initial_weights
-        {
-            out.push("controller.position_critic.initial_weights");
+    }
+
+    /// The README's scenario-format table: every setting with its default, then the settings of
+    /// each other kind of reference, disturbance and controller.
+    pub fn settings_table() -> String {
+        use crate::control::CONTROLLER_KINDS;
+        use crate::disturbance::DISTURBANCE_KINDS;
+        use crate::reference::REFERENCE_KINDS;
+        let base = Self::with_defaults("");
+        let all = settings::entries(&mut base.clone());
+        let mut blocks = vec![(
+            "every scenario (defaults; `name` and `[run] duration` are required)".to_string(),
+            all,
+        )];
+        let section = |s: &mut Scenario, prefix: &str| {
+            settings::entries(s)
+                .into_iter()
+                .filter(|e| e.path.starts_with(prefix))
+                .collect::<Vec<_>>()
+        };
+        for kind in REFERENCE_KINDS.iter().filter(|k| **k != base.reference.kind_name()) {
+            let mut s = base.clone();
+            s.reference = ReferenceSpec::default_of(kind).unwrap_or_default();
+            blocks.push((format!("[reference] kind = \"{kind}\""), section(&mut s, "reference.")));
         }
-        if self.controller.attitude_critic.initial_weights
-            != other.controller.attitude_critic.initial_weights
-        {
-            out.push("controller.attitude_critic.initial_weights");
+        for kind in DISTURBANCE_KINDS.iter().filter(|k| **k != base.disturbance.kind_name()) {
+            let mut s = base.clone();
+            s.disturbance = DisturbanceSpec::default_of(kind).unwrap_or_default();
+            blocks.push((
+                format!("[disturbance] kind = \"{kind}\""),
+                section(&mut s, "disturbance."),
+            ));
         }
-        if self.controller.weights_file != other.controller.weights_file {
-            out.push("controller.weights_file");
+        for kind in CONTROLLER_KINDS.iter().filter(|k| **k != base.controller.kind_name()) {
+            let mut s = base.clone();
+            s.controller = ControllerSpec::default_of(kind).unwrap_or_default();
+            blocks.push((
+                format!("[controller] kind = \"{kind}\""),
+                section(&mut s, "controller."),
+            ));
         }
-        if self.integrator.controller_rate.is_some() != other.integrator.controller_rate.is_some() {
-            out.push("integrator.controller_rate");
-        }
-        out
+        settings::markdown_table(&blocks)
+    }
+
+    /// The full path of a described setting that is in effect in this scenario.
+    pub fn path_of(&self, setting: &Setting) -> Option<String> {
+        settings::entries(&mut self.clone())
+            .into_iter()
+            .find(|e| e.setting.key == setting.key && e.setting.help == setting.help)
+            .map(|e| e.path)
+    }
+
+    /// Reads one setting by its path (`vehicle.mass`, `vehicle.inertia[2]`).
+    pub fn get(&self, path: &str) -> Result<settings::Value, ScenarioError> {
+        settings::get(&mut self.clone(), path)
+    }
+
+    /// Writes one setting by its path and validates the result; on an error the scenario is left
+    /// as it was.
+    pub fn set(&mut self, path: &str, value: settings::Value) -> Result<(), ScenarioError> {
+        let mut changed = self.clone();
+        settings::set(&mut changed, path, value)?;
+        changed.validate()?;
+        *self = changed;
+        Ok(())
     }
 }

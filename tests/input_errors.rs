@@ -105,7 +105,7 @@ fn weights_of_the_wrong_length_are_refused() {
     let file = dir.join("w.json");
     std::fs::write(&file, r#"{"w_c1": [1,2,3], "w_c2": []}"#).expect("write");
     let mut s = parse(MINIMAL).expect("scenario");
-    s.controller.weights_file = Some(file.display().to_string());
+    s.controller.adp_mut().unwrap().weights_file = Some(file.display().to_string());
     let e = match Simulation::new(&s) {
         Ok(_) => panic!("wrong-length weights accepted"),
         Err(e) => e.to_string(),
@@ -116,12 +116,14 @@ fn weights_of_the_wrong_length_are_refused() {
 fn diverging() -> Scenario {
     let mut s = parse(MINIMAL).expect("scenario");
     s.run.duration = 30.0;
-    s.controller.observers.enabled = false;
-    s.controller.learning = false;
-    s.disturbance = quadsim::disturbance::DisturbanceSpec::Constant {
-        force: [0.0; 3],
-        torque: [5.0, 0.0, 0.0],
-    };
+    let c = s.controller.adp_mut().unwrap();
+    c.observers.enabled = false;
+    c.learning = false;
+    s.disturbance =
+        quadsim::disturbance::DisturbanceSpec::Constant(quadsim::disturbance::constant::Constant {
+            force: [0.0; 3],
+            torque: [5.0, 0.0, 0.0],
+        });
     s
 }
 

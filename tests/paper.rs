@@ -22,7 +22,7 @@ fn learned() -> &'static Learned {
             .expect("learning phase stays within its limits");
         let metrics = sim.metrics();
         Learned {
-            weights: sim.weights(),
+            weights: sim.weights().expect("the ADP controller has critics"),
             initial_w_c2: metrics.initial_w_c2.clone(),
             metrics,
         }
@@ -55,7 +55,7 @@ fn kleinman(a: f64, b: f64, q_pos: f64, q_rate: f64, r: f64) -> [f64; 3] {
 
 fn riccati_w_c1(s: &Scenario) -> [f64; 9] {
     let v = &s.vehicle;
-    let c = &s.controller.position_critic;
+    let c = &s.controller.adp().unwrap().position_critic;
     let mut w = [0.0; 9];
     for axis in 0..3 {
         let [p11, p12, p22] = kleinman(
@@ -85,7 +85,7 @@ fn riccati_weights_of_q1_r1_are_the_printed_w_c1() {
     }
     // The library's closed form agrees with the independent iteration.
     let lib =
-        quadsim::control::adp::position_riccati_weights(&s.vehicle, &s.controller.position_critic)
+        quadsim::control::adp::position_riccati_weights(&s.vehicle, &s.controller.adp().unwrap().position_critic)
             .expect("riccati");
     for (a, b) in w.iter().zip(lib) {
         assert!((a - b).abs() < 1e-9);
@@ -149,7 +149,7 @@ fn w_c2_starts_from_riccati_learns_and_stays_bounded() {
 
 fn tracking(observers: bool) -> Metrics {
     let mut s = Scenario::builtin("paper-tracking").expect("scenario");
-    s.controller.observers.enabled = observers;
+    s.controller.adp_mut().unwrap().observers.enabled = observers;
     let mut sim =
         Simulation::with_weights(&s, Some(&learned().weights)).expect("tracking scenario");
     sim.run_to_end(|_| {}).expect("tracking run");
@@ -268,10 +268,10 @@ fn same_scenario_and_seed_give_bit_identical_recordings() {
 /// it stays up, and the paper's controller with observers tracks it several times better.
 #[test]
 fn pd_baseline_tracks_the_helix_worse_than_the_paper_controller() {
-    use quadsim::control::baseline::{PdController, PdGains};
-    let s = Scenario::builtin("paper-tracking").expect("scenario");
-    let pd = PdController::new(&s.vehicle, PdGains::default(), &s.controller.command_filter);
-    let mut sim = Simulation::with_controller(&s, Box::new(pd));
+    // The built-in scenario with `kind = "pd"`: the paper's tracking run otherwise.
+    let s = Scenario::builtin("pd-baseline").expect("scenario");
+    assert_eq!(s.controller.kind_name(), "pd");
+    let mut sim = Simulation::new(&s).expect("builds from the scenario");
     sim.run_to_end(|_| {})
         .expect("the PD baseline stays within the limits");
     let baseline = sim.metrics();

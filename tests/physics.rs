@@ -4,11 +4,13 @@ use nalgebra::{Matrix3, Vector3, Vector4};
 use quadsim::control::observer::DisturbanceObserver;
 use quadsim::control::{ControlInput, ControlOutput, Controller, ControllerState};
 use quadsim::disturbance::DisturbanceSpec;
+use quadsim::disturbance::constant::Constant;
 use quadsim::model::{
     RigidBodyState, Vehicle, Wrench, body_rates_from_euler_rates, euler_rates_from_body_rates,
     rigid_body_derivative, world_from_body,
 };
 use quadsim::reference::ReferenceSpec;
+use quadsim::reference::hover::Hover;
 use quadsim::scenario::Scenario;
 use quadsim::sim::Simulation;
 
@@ -36,12 +38,12 @@ impl Controller for FixedPwm {
 
 fn hover_scenario() -> Scenario {
     let mut s = Scenario::builtin("paper-tracking").expect("built-in scenario");
-    s.reference = ReferenceSpec::Hover {
+    s.reference = ReferenceSpec::Hover(Hover {
         position: [0.0, 0.0, 0.0],
         yaw: Default::default(),
-    };
-    s.disturbance = DisturbanceSpec::None;
-    s.controller.weights_file = None;
+    });
+    s.disturbance = DisturbanceSpec::None(Default::default());
+    s.controller.adp_mut().expect("ADP controller").weights_file = None;
     s.run.duration = 2.0;
     s.run.steady_window_start = Some(0.0);
     s
@@ -267,18 +269,18 @@ fn euler_model_agrees_with_rotation_matrix_integration() {
 #[test]
 fn observers_converge_to_a_constant_disturbance_at_the_theorem_1_rate() {
     let mut s = hover_scenario();
-    s.reference = ReferenceSpec::Hover {
+    s.reference = ReferenceSpec::Hover(Hover {
         position: [0.0, 0.0, 1.0],
         yaw: Default::default(),
-    };
+    });
     let d_p = [0.4, -0.3, 0.2];
     let d_a = [0.02, -0.01, 0.015];
-    s.disturbance = DisturbanceSpec::Constant {
+    s.disturbance = DisturbanceSpec::Constant(Constant {
         force: d_p,
         torque: d_a,
-    };
+    });
     s.run.record_rate = 1000.0;
-    s.controller.learning = false;
+    s.controller.adp_mut().expect("ADP controller").learning = false;
     let mut sim = Simulation::new(&s).expect("scenario");
     sim.run_until(0.2).expect("run");
     let obs_p = DisturbanceObserver {

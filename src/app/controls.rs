@@ -344,13 +344,11 @@ impl QuadsimApp {
                 }
             }
             ui.separator();
-            let mut observers = self.draft.controller.observers.enabled;
-            let r = ui
-                .checkbox(&mut observers, "Observers on")
-                .on_hover_text("the disturbance observers and robust inputs F^R, tau^R (live)");
-            self.rects.observers_toggle = Some(r.rect);
-            if r.changed() {
-                self.draft.controller.observers.enabled = observers;
+            if let Some(o) = self.draft.controller.observers_mut() {
+                let r = ui
+                    .checkbox(&mut o.enabled, "Observers on")
+                    .on_hover_text("the disturbance observers and robust inputs F^R, tau^R (live)");
+                self.rects.observers_toggle = Some(r.rect);
             }
             self.ghost_toggle_ui(ui);
             ui.separator();

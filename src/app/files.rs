@@ -89,9 +89,16 @@ impl QuadsimApp {
     /// Makes the scenario's weights file resolve from `path`'s folder: a file on disk is written
     /// absolute; an embedded one (built-in scenarios) is copied next to the saved scenario.
     fn relocate_weights_file(&self, s: &mut Scenario, path: &Path) -> Result<(), String> {
-        let Some(w) = s.controller.weights_file.clone() else {
+        let Some(c) = s.controller.adp_mut() else {
             return Ok(());
         };
+        let Some(w) = c.weights_file.clone() else {
+            return Ok(());
+        };
+        if w.starts_with(crate::scenario::BUILTIN_PREFIX) {
+            // Built-in weights resolve from anywhere.
+            return Ok(());
+        }
         let resolved = s.resolve_path(&w);
         if resolved.starts_with("<embedded>") {
             let text = s.read_referenced(&w).map_err(|e| e.to_string())?;
@@ -104,9 +111,13 @@ impl QuadsimApp {
             if !target.exists() {
                 write_text(&target, &text)?;
             }
-            s.controller.weights_file = Some(name);
-        } else if let Ok(abs) = std::fs::canonicalize(&resolved) {
-            s.controller.weights_file = Some(abs.display().to_string());
+            if let Some(c) = s.controller.adp_mut() {
+                c.weights_file = Some(name);
+            }
+        } else if let Ok(abs) = std::fs::canonicalize(&resolved)
+            && let Some(c) = s.controller.adp_mut()
+        {
+            c.weights_file = Some(abs.display().to_string());
         }
         Ok(())
     }
@@ -153,8 +164,11 @@ impl QuadsimApp {
     /// Saves the current critic weights (the format `quadsim learn` writes).
     pub fn save_weights(&mut self) {
         let path = PathBuf::from(self.ui_state.paths.weights.trim());
-        let result = serde_json::to_string_pretty(&self.sim.weights())
-            .map_err(|e| e.to_string())
+        let result = self
+            .sim
+            .weights()
+            .ok_or_else(|| "the chosen controller has no critic weights".to_string())
+            .and_then(|w| serde_json::to_string_pretty(&w).map_err(|e| e.to_string()))
             .and_then(|t| write_text(&path, &t));
         match result {
             Ok(()) => self.set_info(format!(
@@ -170,13 +184,16 @@ impl QuadsimApp {
     pub fn load_weights(&mut self) {
         let path = PathBuf::from(self.ui_state.paths.weights.trim());
         match std::fs::canonicalize(&path) {
-            Ok(abs) => {
-                self.draft.controller.weights_file = Some(abs.display().to_string());
-                self.set_info(format!(
-                    "weights {} will be used from the next reset",
-                    path.display()
-                ));
-            }
+            Ok(abs) => match self.draft.controller.adp_mut() {
+                Some(c) => {
+                    c.weights_file = Some(abs.display().to_string());
+                    self.set_info(format!(
+                        "weights {} will be used from the next reset",
+                        path.display()
+                    ));
+                }
+                None => self.set_error("the chosen controller has no critic weights"),
+            },
             Err(e) => self.set_error(format!("{}: {e}", path.display())),
         }
     }

@@ -71,7 +71,10 @@ impl QuadsimApp {
 
     /// Downloads the current critic weights (the format `quadsim learn` writes).
     pub fn download_weights(&mut self) {
-        let text = serde_json::to_string_pretty(&self.sim.weights()).map_err(|e| e.to_string());
+        let text = match self.sim.weights() {
+            Some(w) => serde_json::to_string_pretty(&w).map_err(|e| e.to_string()),
+            None => Err("the chosen controller has no critic weights".to_string()),
+        };
         let name = format!("{}-weights.json", file_stem(&self.scenario.name));
         self.download(&name, "application/json", text);
     }

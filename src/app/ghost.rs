@@ -5,8 +5,8 @@ use eframe::egui;
 use serde::{Deserialize, Serialize};
 
 use super::QuadsimApp;
-use crate::control::Controller;
-use crate::control::baseline::{PdController, PdGains};
+use crate::control::ControllerSpec;
+use crate::control::pd::PdConfig;
 use crate::scenario::Scenario;
 use crate::sim::{SimError, Simulation};
 
@@ -22,8 +22,8 @@ pub enum GhostKind {
     RScaled(f64),
     /// Every learning rate (alpha_1, alpha_2 of both critics) scaled by this factor.
     RatesScaled(f64),
-    /// The classical PD baseline ([`crate::control::baseline::PdController`]) instead of the
-    /// paper's controller: no observers, no critics.
+    /// The classical PD baseline ([`crate::control::pd::PdController`], `kind = "pd"`) instead
+    /// of the paper's controller: no observers, no critics.
     PdBaseline,
 }
 
@@ -42,42 +42,35 @@ impl GhostKind {
     /// The comparison scenario for `main`.
     pub fn apply(&self, main: &Scenario) -> Scenario {
         let mut s = main.clone();
-        let c = &mut s.controller;
+        let pd = PdConfig {
+            command_filter: match &s.controller {
+                ControllerSpec::Adp(c) => c.command_filter.clone(),
+                ControllerSpec::Pd(c) => c.command_filter.clone(),
+            },
+            ..PdConfig::default()
+        };
+        let critics = |s: &mut Scenario, f: &dyn Fn(&mut crate::control::adp::CriticConfig)| {
+            if let Some(c) = s.controller.adp_mut() {
+                f(&mut c.position_critic);
+                f(&mut c.attitude_critic);
+            }
+        };
         match *self {
-            GhostKind::ObserversToggled => c.observers.enabled = !c.observers.enabled,
-            GhostKind::QScaled(k) => {
-                for critic in [&mut c.position_critic, &mut c.attitude_critic] {
-                    critic.q.iter_mut().for_each(|q| *q *= k);
+            GhostKind::ObserversToggled => {
+                if let Some(o) = s.controller.observers_mut() {
+                    o.enabled = !o.enabled;
                 }
             }
-            GhostKind::RScaled(k) => {
-                for critic in [&mut c.position_critic, &mut c.attitude_critic] {
-                    critic.r.iter_mut().for_each(|r| *r *= k);
-                }
-            }
-            GhostKind::RatesScaled(k) => {
-                for critic in [&mut c.position_critic, &mut c.attitude_critic] {
-                    critic.alpha_1 *= k;
-                    critic.alpha_2 *= k;
-                }
-            }
-            // The scenario is the same; the controller differs (see `GhostRun`).
-            GhostKind::PdBaseline => {}
+            GhostKind::QScaled(k) => critics(&mut s, &|c| c.q.iter_mut().for_each(|q| *q *= k)),
+            GhostKind::RScaled(k) => critics(&mut s, &|c| c.r.iter_mut().for_each(|r| *r *= k)),
+            GhostKind::RatesScaled(k) => critics(&mut s, &|c| {
+                c.alpha_1 *= k;
+                c.alpha_2 *= k;
+            }),
+            GhostKind::PdBaseline => s.controller = ControllerSpec::Pd(pd),
         }
         s.name = format!("{} ({})", main.name, self.label());
         s
-    }
-
-    /// The controller that replaces the paper's for this comparison, if it does.
-    fn baseline_controller(&self, scenario: &Scenario) -> Option<Box<dyn Controller>> {
-        match self {
-            GhostKind::PdBaseline => Some(Box::new(PdController::new(
-                &scenario.vehicle,
-                PdGains::default(),
-                &scenario.controller.command_filter,
-            ))),
-            _ => None,
-        }
     }
 
     fn factor(&self) -> Option<f64> {
@@ -112,13 +105,7 @@ impl GhostRun {
     /// A comparison run of `kind` against `main`, from t = 0.
     pub fn new(kind: GhostKind, main: &Scenario) -> Result<Self, SimError> {
         let scenario = kind.apply(main);
-        let sim = match kind.baseline_controller(&scenario) {
-            Some(controller) => {
-                scenario.validate()?;
-                Simulation::with_controller(&scenario, controller)
-            }
-            None => Simulation::new(&scenario)?,
-        };
+        let sim = Simulation::new(&scenario)?;
         Ok(Self {
             kind,
             scenario,
@@ -136,11 +123,7 @@ impl GhostRun {
     /// Follows a live change of the main scenario (keeping its own difference).
     pub fn apply_live(&mut self, main: &Scenario) {
         let scenario = self.kind.apply(main);
-        let applied = match self.kind.baseline_controller(&scenario) {
-            Some(controller) => self.sim.apply_live_with(&scenario, controller),
-            None => self.sim.apply_live(&scenario),
-        };
-        if applied.is_ok() {
+        if self.sim.apply_live(&scenario).is_ok() {
             self.scenario = scenario;
         }
     }

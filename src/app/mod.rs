@@ -166,7 +166,9 @@ pub struct QuadsimApp {
     /// Validation messages of the draft, by field path.
     pub field_errors: BTreeMap<String, String>,
     /// Fields changed since the last reset that only take effect after one.
-    pub pending_reset: Vec<&'static str>,
+    pub pending_reset: Vec<String>,
+    /// Every section of the tuning panel open.
+    pub tuning_expand_all: bool,
     /// The simulation.
     pub sim: Simulation,
     /// The comparison run, if enabled.
@@ -277,6 +279,7 @@ impl QuadsimApp {
             scenario,
             field_errors: BTreeMap::new(),
             pending_reset: Vec::new(),
+            tuning_expand_all: false,
             sim,
             ghost: None,
             loaded_recording: None,
@@ -512,8 +515,11 @@ impl QuadsimApp {
 
     /// The learning phase, in words.
     pub fn learning_phase(&self) -> &'static str {
-        let c = &self.scenario.controller;
-        let any_learns = c.learning && (c.position_critic.learn || c.attitude_critic.learn);
+        let any_learns = self
+            .scenario
+            .controller
+            .adp()
+            .is_some_and(|c| c.learning && (c.position_critic.learn || c.attitude_critic.learn));
         if !any_learns {
             "tracking (weights frozen)"
         } else if self.sim.latest().probing {
@@ -542,7 +548,11 @@ impl QuadsimApp {
             frame: self.frame,
             t: self.sim.time(),
             running: self.controls.playing,
-            observers_enabled: self.scenario.controller.observers.enabled,
+            observers_enabled: self
+                .scenario
+                .controller
+                .adp()
+                .is_some_and(|c| c.observers.enabled),
             ghost: self.ghost.is_some(),
             ghost_run: self.ghost.as_ref().map(|g| PublishedGhost {
                 kind: g.kind.label().to_string(),
@@ -558,7 +568,7 @@ impl QuadsimApp {
             // The reference path, and the flown path at its smallest error (most of a good run).
             path_colors: vec![srgb8(REFERENCE_COLOR), srgb8(error_colormap(0.0))],
             invalid_fields: self.field_errors.clone(),
-            pending_reset: self.pending_reset.iter().map(|s| s.to_string()).collect(),
+            pending_reset: self.pending_reset.clone(),
             controls: PublishedControls {
                 play_pause: rect(self.rects.play_pause),
                 observers_toggle: rect(self.rects.observers_toggle),

@@ -14,15 +14,17 @@ use super::attitude::{
 use super::basis::{
     ATTITUDE_BASIS, AttitudeBasis, POSITION_BASIS, PositionBasis, weights_of_quadratic_form,
 };
-use super::command_filter::CommandFilter;
+use super::command_filter::{CommandFilter, CommandFilterConfig};
 use super::critic::CriticSettings;
-use super::observer::DisturbanceObserver;
+use super::observer::{DisturbanceObserver, ObserverConfig};
 use super::probing::{ProbingConfig, ProbingSignal};
 use super::riccati::error_riccati;
-use super::{ControlInput, ControlOutput, Controller, ControllerState};
+use super::{BuildContext, ControlInput, ControlOutput, Controller, ControllerKind, ControllerState};
+use crate::scenario::ScenarioError;
 use crate::model::{
     Vehicle, Wrench, drag_acceleration, gyroscopic_acceleration, resultant_force_world_trig,
 };
+use crate::settings::{Describe, Range, Setting, Visitor};
 use crate::telemetry::{ATTITUDE_BASIS_LEN, POSITION_BASIS_LEN};
 
 /// Layout of the ADP controller's state vector.
@@ -119,50 +121,6 @@ fn yes() -> bool {
     true
 }
 
-/// The disturbance observers' settings (Section 5).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct ObserverConfig {
-    /// Whether the observers and the robust inputs F^R, tau^R are on (off = the paper's comparison).
-    pub enabled: bool,
-    /// Gain l of `l_1 = [0 | l I_3]` (60 in the paper).
-    pub position_gain: f64,
-    /// Gain l of `l_2 = [0 | l I_3]` (5 in the paper).
-    pub attitude_gain: f64,
-}
-
-impl Default for ObserverConfig {
-    fn default() -> Self {
-        Self {
-            enabled: true,
-            position_gain: 60.0,
-            attitude_gain: 5.0,
-        }
-    }
-}
-
-/// Settings of the roll/pitch command filter.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct CommandFilterConfig {
-    /// Natural frequency, rad/s.
-    pub natural_frequency: f64,
-    /// Damping ratio.
-    pub damping: f64,
-    /// Largest roll/pitch command, rad (below pi/2).
-    pub max_tilt: f64,
-}
-
-impl Default for CommandFilterConfig {
-    fn default() -> Self {
-        Self {
-            natural_frequency: 20.0,
-            damping: 1.0,
-            max_tilt: 1.0,
-        }
-    }
-}
-
 /// All settings of the ADP controller.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -217,6 +175,108 @@ impl Default for AdpConfig {
             roll_extraction: RollExtraction::DesiredPitch,
             probing: ProbingConfig::default(),
         }
+    }
+}
+
+impl CriticConfig {
+    /// Walks the settings of a critic with `n` basis terms.
+    fn describe_with(&mut self, v: &mut dyn Visitor, n: usize) {
+        const Q: Setting = Setting::new("q", "Q diagonal", "state weights of the cost (diagonal of Q_i)")
+            .range(Range::positive(1e6));
+        const R: Setting = Setting::new("r", "R diagonal", "input weights of the cost (diagonal of R_i)")
+            .range(Range::positive(1e6));
+        const ALPHA_1: Setting = Setting::new(
+            "alpha_1",
+            "α₁ (gradient rate)",
+            "learning rate of the normalised gradient term (eqs. 76, 90)",
+        )
+        .range(Range::closed(0.0, 1e4));
+        const ALPHA_2: Setting = Setting::new(
+            "alpha_2",
+            "α₂ (stabilising rate)",
+            "learning rate of the stabilising term, active while Pi = 1 (eqs. 76, 90)",
+        )
+        .range(Range::closed(0.0, 1e4));
+        const INITIAL_WEIGHTS: Setting = Setting::new(
+            "initial_weights",
+            "initial weights",
+            "\"riccati\" (the linearised optimum), one number for every weight, or a list",
+        )
+        .range(Range::symmetric(1e6))
+        .reset();
+        const LEARN: Setting = Setting::new("learn", "learns", "false freezes this critic's weights");
+        const WEIGHT_FLOOR: Setting = Setting::new(
+            "weight_floor",
+            "weight floor",
+            "projects the update so no weight falls below this value (not in the paper)",
+        )
+        .range(Range::symmetric(1e6));
+        v.numbers(&Q, &mut self.q);
+        v.numbers(&R, &mut self.r);
+        v.number(&ALPHA_1, &mut self.alpha_1);
+        v.number(&ALPHA_2, &mut self.alpha_2);
+        v.weight_init(&INITIAL_WEIGHTS, &mut self.initial_weights, n);
+        v.flag(&LEARN, &mut self.learn);
+        v.optional_number(&WEIGHT_FLOOR, &mut self.weight_floor, 0.1);
+    }
+}
+
+impl AdpConfig {
+    /// The weights file setting (its path is named in the errors of loading the file).
+    pub const WEIGHTS_FILE: Setting = Setting::new(
+        "weights_file",
+        "weights file",
+        "learned weights replacing both critics' initial weights: a path (relative to the scenario) or builtin:NAME",
+    )
+    .reset();
+}
+
+impl Describe for AdpConfig {
+    fn describe(&mut self, v: &mut dyn Visitor) {
+        const LEARNING: Setting =
+            Setting::new("learning", "learning", "master switch of both critics' update laws");
+        const ALPHA_3: Setting = Setting::new(
+            "alpha_3",
+            "α₃ (switch, eq. 46)",
+            "threshold of the stabilising switch Pi, shared by both critics",
+        )
+        .range(Range::closed(0.0, 1e4));
+        const ROLL_EXTRACTION: Setting = Setting::new(
+            "roll_extraction",
+            "roll extraction",
+            "which pitch eq. 82 uses: the desired one (exact inversion) or the actual one (as printed)",
+        );
+        v.flag(&LEARNING, &mut self.learning);
+        v.number(&ALPHA_3, &mut self.alpha_3);
+        v.optional_text(&Self::WEIGHTS_FILE, &mut self.weights_file);
+        let current = self.roll_extraction.name();
+        if let Some(kind) = v.choice(&ROLL_EXTRACTION, current, RollExtraction::NAMES) {
+            self.roll_extraction = RollExtraction::from_name(kind).unwrap_or_default();
+        }
+        v.section("observers", "Observers", &mut |v| self.observers.describe(v));
+        v.section("position_critic", "Position critic", &mut |v| {
+            self.position_critic.describe_with(v, POSITION_BASIS_LEN)
+        });
+        v.section("attitude_critic", "Attitude critic", &mut |v| {
+            self.attitude_critic.describe_with(v, ATTITUDE_BASIS_LEN)
+        });
+        v.section("probing", "Probing signal", &mut |v| self.probing.describe(v));
+        v.section("command_filter", "Command filter", &mut |v| {
+            self.command_filter.describe(v)
+        });
+    }
+}
+
+impl ControllerKind for AdpConfig {
+    fn build(&self, ctx: &BuildContext<'_>) -> Result<Box<dyn Controller>, ScenarioError> {
+        let c = AdpController::new(ctx.vehicle, self, ctx.weights, ctx.seed).map_err(|e| {
+            ScenarioError::Invalid {
+                field: "controller".into(),
+                value: String::new(),
+                reason: e.to_string(),
+            }
+        })?;
+        Ok(Box::new(c))
     }
 }
 
@@ -376,12 +436,12 @@ impl AdpController {
                 initial_weights(
                     &cfg.position_critic.initial_weights,
                     position_riccati_weights(vehicle, &cfg.position_critic),
-                    "controller.position_critic.initial_weights",
+                    "position_critic.initial_weights",
                 )?,
                 initial_weights(
                     &cfg.attitude_critic.initial_weights,
                     attitude_riccati_weights(vehicle, &cfg.attitude_critic),
-                    "controller.attitude_critic.initial_weights",
+                    "attitude_critic.initial_weights",
                 )?,
             ),
         };
@@ -494,6 +554,13 @@ impl Controller for AdpController {
         state.as_slice()[..layout::END]
             .iter()
             .fold(true, |ok, v| ok & (v.abs() < limit))
+    }
+
+    fn critic_weights(
+        &self,
+        state: &ControllerState,
+    ) -> Option<([f64; POSITION_BASIS_LEN], [f64; ATTITUDE_BASIS_LEN])> {
+        Some(Self::weights(state))
     }
 
     fn active_state_len(&self) -> usize {

@@ -18,6 +18,26 @@ pub enum RollExtraction {
     ActualPitch,
 }
 
+impl RollExtraction {
+    /// The TOML names, in the order of the variants.
+    pub const NAMES: &'static [&'static str] = &["desired_pitch", "actual_pitch"];
+    /// The TOML name.
+    pub fn name(&self) -> &'static str {
+        match self {
+            RollExtraction::DesiredPitch => "desired_pitch",
+            RollExtraction::ActualPitch => "actual_pitch",
+        }
+    }
+    /// The variant of a TOML name.
+    pub fn from_name(name: &str) -> Option<Self> {
+        match name {
+            "desired_pitch" => Some(RollExtraction::DesiredPitch),
+            "actual_pitch" => Some(RollExtraction::ActualPitch),
+            _ => None,
+        }
+    }
+}
+
 /// Output of the attitude resolution.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ResolvedAttitude {

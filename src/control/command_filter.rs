@@ -5,6 +5,55 @@
 //! `x_f'' = w_n² (x_cmd - x_f) - 2 zeta w_n x_f'`. Its states are part of the closed loop's RK4.
 
 use nalgebra::Vector3;
+use serde::{Deserialize, Serialize};
+
+use crate::settings::{Describe, Range, Setting, Visitor};
+
+/// Settings of the roll/pitch command filter.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CommandFilterConfig {
+    /// Natural frequency, rad/s.
+    pub natural_frequency: f64,
+    /// Damping ratio.
+    pub damping: f64,
+    /// Largest roll/pitch command, rad (below pi/2).
+    pub max_tilt: f64,
+}
+
+impl Default for CommandFilterConfig {
+    fn default() -> Self {
+        Self {
+            natural_frequency: 20.0,
+            damping: 1.0,
+            max_tilt: 1.0,
+        }
+    }
+}
+
+impl Describe for CommandFilterConfig {
+    fn describe(&mut self, v: &mut dyn Visitor) {
+        const NATURAL_FREQUENCY: Setting = Setting::new(
+            "natural_frequency",
+            "natural frequency",
+            "of the second-order filter on the resolved roll and pitch",
+        )
+        .unit("rad/s")
+        .range(Range::positive(1e3));
+        const DAMPING: Setting = Setting::new("damping", "damping ζ", "of the command filter")
+            .range(Range::positive(100.0));
+        const MAX_TILT: Setting = Setting::new(
+            "max_tilt",
+            "max tilt",
+            "largest roll/pitch command",
+        )
+        .unit("rad")
+        .range(Range::positive(1.5));
+        v.number(&NATURAL_FREQUENCY, &mut self.natural_frequency);
+        v.number(&DAMPING, &mut self.damping);
+        v.number(&MAX_TILT, &mut self.max_tilt);
+    }
+}
 
 /// The desired attitude Theta_d with its first two derivatives.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -1,20 +1,26 @@
-//! Controllers. The paper's robust approximate-optimal controller lives in [`adp`]; every
-//! controller implements [`Controller`], so baselines plug into the same closed loop.
+//! Controllers. The paper's robust approximate-optimal controller lives in [`adp`], the PD
+//! baseline in [`pd`]; every controller implements [`Controller`], so any of them plugs into the
+//! same closed loop. The scenario's `[controller]` section is a [`ControllerSpec`]: `kind` picks
+//! the controller (registered in the `controllers!` list below), the rest are that kind's settings.
 
 pub mod adp;
 pub mod attitude;
-pub mod baseline;
 pub mod basis;
 pub mod command_filter;
 pub mod critic;
 pub mod observer;
+pub mod pd;
 pub mod probing;
 pub mod riccati;
 
 use nalgebra::{SVector, Vector3, Vector4};
 
+use serde::{Deserialize, Deserializer, Serialize};
+
 use crate::model::{AttitudeTrig, RigidBodyState, Vehicle, Wrench, saturate_pwm};
 use crate::reference::ReferenceSample;
+use crate::scenario::ScenarioError;
+use crate::settings::{Describe, Setting, Visitor};
 use crate::telemetry::{ATTITUDE_BASIS_LEN, POSITION_BASIS_LEN};
 
 /// Size of the controller's continuous state (observer auxiliaries, filters, critic weights): what
@@ -136,6 +142,163 @@ pub trait Controller {
     /// integrator skips them): frozen critic weights, say. The whole state by default.
     fn active_state_len(&self) -> usize {
         CONTROLLER_STATE_DIM
+    }
+    /// The critic weights `(W_c1, W_c2)` held in the state, for a controller that learns them.
+    fn critic_weights(
+        &self,
+        _state: &ControllerState,
+    ) -> Option<([f64; POSITION_BASIS_LEN], [f64; ATTITUDE_BASIS_LEN])> {
+        None
+    }
+}
+
+/// What building a controller may use besides its own settings.
+#[derive(Clone, Copy, Debug)]
+pub struct BuildContext<'a> {
+    /// The vehicle the controller believes it flies.
+    pub vehicle: &'a Vehicle,
+    /// The scenario's seed.
+    pub seed: u64,
+    /// Learned critic weights (from a weights file) replacing the configured initial weights.
+    pub weights: Option<&'a adp::CriticWeights>,
+}
+
+/// What every kind of controller's settings provide: their description and how to build the
+/// controller from them.
+pub trait ControllerKind: Describe {
+    /// The controller these settings describe.
+    fn build(&self, ctx: &BuildContext<'_>) -> Result<Box<dyn Controller>, ScenarioError>;
+}
+
+/// Registers the kinds of controller: `"toml name" => Variant(Settings)`.
+macro_rules! controllers {
+    ($($kind:literal => $variant:ident($ty:ty)),* $(,)?) => {
+        /// The scenario's `[controller]`: which controller flies, and its settings. Without a
+        /// `kind` key the paper's controller (`"adp"`) is meant.
+        #[derive(Clone, Debug, PartialEq, Serialize)]
+        #[serde(tag = "kind")]
+        pub enum ControllerSpec {
+            $(
+                #[doc = concat!("`kind = \"", $kind, "\"`")]
+                #[serde(rename = $kind)]
+                $variant($ty),
+            )*
+        }
+
+        /// The TOML names of every kind of controller.
+        pub const CONTROLLER_KINDS: &[&str] = &[$($kind),*];
+
+        impl ControllerSpec {
+            /// Short name of the kind.
+            pub fn kind_name(&self) -> &'static str {
+                match self {
+                    $(ControllerSpec::$variant(_) => $kind,)*
+                }
+            }
+            /// The default settings of a kind, by its TOML name.
+            pub fn default_of(kind: &str) -> Option<Self> {
+                match kind {
+                    $($kind => Some(ControllerSpec::$variant(<$ty>::default())),)*
+                    _ => None,
+                }
+            }
+            /// The chosen kind's settings.
+            pub fn kind(&self) -> &dyn ControllerKind {
+                match self {
+                    $(ControllerSpec::$variant(c) => c,)*
+                }
+            }
+            fn kind_mut(&mut self) -> &mut dyn ControllerKind {
+                match self {
+                    $(ControllerSpec::$variant(c) => c,)*
+                }
+            }
+            /// Parses a kind's settings from the rest of the `[controller]` table.
+            fn from_table(kind: &str, table: toml::Table) -> Result<Self, String> {
+                match kind {
+                    $($kind => toml::Value::Table(table)
+                        .try_into::<$ty>()
+                        .map(ControllerSpec::$variant)
+                        .map_err(|e| e.to_string().trim_end().to_string()),)*
+                    other => Err(format!(
+                        "unknown controller kind \"{other}\"; known kinds: {}",
+                        CONTROLLER_KINDS.join(", ")
+                    )),
+                }
+            }
+        }
+    };
+}
+
+controllers! {
+    "adp" => Adp(adp::AdpConfig),
+    "pd" => Pd(pd::PdConfig),
+}
+
+impl Default for ControllerSpec {
+    fn default() -> Self {
+        ControllerSpec::Adp(adp::AdpConfig::default())
+    }
+}
+
+impl<'de> Deserialize<'de> for ControllerSpec {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        use serde::de::Error;
+        let mut table = toml::Table::deserialize(d)?;
+        let kind = match table.remove("kind") {
+            None => "adp".to_string(),
+            Some(toml::Value::String(s)) => s,
+            Some(other) => {
+                return Err(D::Error::custom(format!(
+                    "kind must be one of {}, found {other}",
+                    CONTROLLER_KINDS.join(", ")
+                )));
+            }
+        };
+        ControllerSpec::from_table(&kind, table)
+            .map_err(|e| D::Error::custom(format!("in [controller] (kind = \"{kind}\"): {e}")))
+    }
+}
+
+impl ControllerSpec {
+    /// The paper's controller's settings, if it is the chosen kind.
+    pub fn adp(&self) -> Option<&adp::AdpConfig> {
+        match self {
+            ControllerSpec::Adp(c) => Some(c),
+            _ => None,
+        }
+    }
+    /// The paper's controller's settings, mutable, if it is the chosen kind.
+    pub fn adp_mut(&mut self) -> Option<&mut adp::AdpConfig> {
+        match self {
+            ControllerSpec::Adp(c) => Some(c),
+            _ => None,
+        }
+    }
+    /// The disturbance observers' settings, if the chosen controller has observers.
+    pub fn observers_mut(&mut self) -> Option<&mut observer::ObserverConfig> {
+        match self {
+            ControllerSpec::Adp(c) => Some(&mut c.observers),
+            _ => None,
+        }
+    }
+    /// Builds the chosen controller.
+    pub fn build(&self, ctx: &BuildContext<'_>) -> Result<Box<dyn Controller>, ScenarioError> {
+        self.kind().build(ctx)
+    }
+}
+
+/// The `kind` setting of `[controller]`.
+pub const KIND: Setting = Setting::new("kind", "controller", "which controller flies");
+
+impl Describe for ControllerSpec {
+    fn describe(&mut self, v: &mut dyn Visitor) {
+        if let Some(kind) = v.choice(&KIND, self.kind_name(), CONTROLLER_KINDS)
+            && let Some(new) = ControllerSpec::default_of(kind)
+        {
+            *self = new;
+        }
+        self.kind_mut().describe(v);
     }
 }
 

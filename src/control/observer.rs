@@ -7,6 +7,56 @@
 //! `D_tilde_dot = -L G D_tilde` (eq. 19): each axis converges at rate `l_k G_k` (Theorem 1).
 
 use nalgebra::Vector3;
+use serde::{Deserialize, Serialize};
+
+use crate::settings::{Describe, Range, Setting, Visitor};
+
+/// The disturbance observers' settings (Section 5).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ObserverConfig {
+    /// Whether the observers and the robust inputs F^R, tau^R are on (off = the paper's comparison).
+    pub enabled: bool,
+    /// Gain l of `l_1 = [0 | l I_3]` (60 in the paper).
+    pub position_gain: f64,
+    /// Gain l of `l_2 = [0 | l I_3]` (5 in the paper).
+    pub attitude_gain: f64,
+}
+
+impl Default for ObserverConfig {
+    fn default() -> Self {
+        Self {
+            enabled: true,
+            position_gain: 60.0,
+            attitude_gain: 5.0,
+        }
+    }
+}
+
+impl Describe for ObserverConfig {
+    fn describe(&mut self, v: &mut dyn Visitor) {
+        const ENABLED: Setting = Setting::new(
+            "enabled",
+            "observers",
+            "disturbance observers and the robust inputs F^R, tau^R (eqs. 70-71, 83-84)",
+        );
+        const POSITION_GAIN: Setting = Setting::new(
+            "position_gain",
+            "position gain l₁",
+            "observer gain of the position subsystem (60 in the paper)",
+        )
+        .range(Range::positive(1e4));
+        const ATTITUDE_GAIN: Setting = Setting::new(
+            "attitude_gain",
+            "attitude gain l₂",
+            "observer gain of the attitude subsystem (5 in the paper)",
+        )
+        .range(Range::positive(1e4));
+        v.flag(&ENABLED, &mut self.enabled);
+        v.number(&POSITION_GAIN, &mut self.position_gain);
+        v.number(&ATTITUDE_GAIN, &mut self.attitude_gain);
+    }
+}
 
 /// A disturbance observer of one subsystem with `p(x) = L x_rate`.
 #[derive(Clone, Copy, Debug, PartialEq)]

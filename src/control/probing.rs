@@ -10,6 +10,8 @@ use std::cell::RefCell;
 use crate::math::DetMath;
 use serde::{Deserialize, Serialize};
 
+use crate::settings::{Describe, Range, Setting, Visitor};
+
 /// Most sinusoids one channel may carry.
 pub const MAX_SINUSOIDS: usize = 8;
 
@@ -51,6 +53,75 @@ impl Default for ProbingConfig {
             duration: 0.0,
             seed: None,
         }
+    }
+}
+
+impl Describe for ProbingConfig {
+    fn describe(&mut self, v: &mut dyn Visitor) {
+        const ENABLED: Setting = Setting::new(
+            "enabled",
+            "probing",
+            "sinusoids added to the inputs while learning (persistent excitation, Remark 5)",
+        );
+        const FORCE_AMPLITUDE: Setting = Setting::new(
+            "force_amplitude",
+            "force amplitude",
+            "largest amplitude of one force sinusoid",
+        )
+        .unit("N")
+        .range(Range::closed(0.0, 100.0));
+        const TORQUE_AMPLITUDE: Setting = Setting::new(
+            "torque_amplitude",
+            "torque amplitude",
+            "largest amplitude of one torque sinusoid",
+        )
+        .unit("N·m")
+        .range(Range::closed(0.0, 10.0));
+        const SINUSOIDS: Setting =
+            Setting::new("sinusoids", "sinusoids per channel", "number of sinusoids per input channel")
+                .range(Range::closed(0.0, MAX_SINUSOIDS as f64));
+        const MIN_FREQUENCY: Setting =
+            Setting::new("min_frequency", "min frequency", "lowest probing frequency")
+                .unit("rad/s")
+                .range(Range::positive(1e3));
+        const MAX_FREQUENCY: Setting = Setting::new(
+            "max_frequency",
+            "max frequency",
+            "highest probing frequency (at least min_frequency)",
+        )
+        .unit("rad/s")
+        .range(Range::closed(0.0, 1e3));
+        const DECAY_TIME: Setting = Setting::new(
+            "decay_time",
+            "decay time",
+            "time constant of an exponential decay; 0 for none",
+        )
+        .unit("s")
+        .range(Range::closed(0.0, 1e6));
+        const DURATION: Setting =
+            Setting::new("duration", "duration", "probing stops after this time; 0 for never")
+                .unit("s")
+                .range(Range::closed(0.0, 1e6));
+        const SEED: Setting = Setting::new(
+            "seed",
+            "seed",
+            "seed of the amplitudes, frequencies and phases; absent: the scenario's seed",
+        );
+        v.flag(&ENABLED, &mut self.enabled);
+        v.number(&FORCE_AMPLITUDE, &mut self.force_amplitude);
+        v.number(&TORQUE_AMPLITUDE, &mut self.torque_amplitude);
+        let mut n = self.sinusoids as u64;
+        v.integer(&SINUSOIDS, &mut n);
+        self.sinusoids = usize::try_from(n).unwrap_or(usize::MAX);
+        v.number(&MIN_FREQUENCY, &mut self.min_frequency);
+        v.number(&MAX_FREQUENCY, &mut self.max_frequency);
+        let above_min = Range::closed(self.min_frequency.max(0.0), 1e3);
+        if self.min_frequency.is_finite() {
+            v.constraint(&MAX_FREQUENCY, None, self.max_frequency, above_min);
+        }
+        v.number(&DECAY_TIME, &mut self.decay_time);
+        v.number(&DURATION, &mut self.duration);
+        v.optional_integer(&SEED, &mut self.seed);
     }
 }
 

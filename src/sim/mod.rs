@@ -8,8 +8,10 @@ pub mod metrics;
 
 use nalgebra::{Vector3, Vector4};
 
-use crate::control::adp::{AdpController, CriticWeights, position_riccati_weights};
-use crate::control::{Actuator, ControlInput, ControlOutput, Controller, ControllerState};
+use crate::control::adp::{CriticWeights, position_riccati_weights};
+use crate::control::{
+    Actuator, BuildContext, ControlInput, ControlOutput, Controller, ControllerState,
+};
 use crate::disturbance::{Disturbance, DisturbanceSpec};
 use crate::model::{
     AttitudeTrig, RigidBodyState, Vehicle, resultant_force_world_trig, rigid_body_derivative_trig,
@@ -83,6 +85,12 @@ impl Default for ExogenousMemo {
     }
 }
 
+/// The Riccati-optimal W_c1 of the scenario's position critic, if its controller has one.
+fn riccati_w_c1(scenario: &Scenario) -> Option<[f64; 9]> {
+    let adp = scenario.controller.adp()?;
+    position_riccati_weights(&scenario.vehicle, &adp.position_critic)
+}
+
 /// A running closed-loop simulation.
 pub struct Simulation {
     scenario: Scenario,
@@ -119,24 +127,19 @@ impl Simulation {
         Self::with_weights(scenario, weights.as_ref())
     }
 
-    /// Builds the simulation with explicitly given initial weights (overriding the scenario's).
+    /// Builds the simulation with explicitly given initial critic weights (overriding the
+    /// scenario's; ignored by a controller without critics).
     pub fn with_weights(
         scenario: &Scenario,
         weights: Option<&CriticWeights>,
     ) -> Result<Self, SimError> {
         scenario.validate()?;
-        let controller = AdpController::new(
-            &scenario.vehicle,
-            &scenario.controller,
+        let controller = scenario.controller.build(&BuildContext {
+            vehicle: &scenario.vehicle,
+            seed: scenario.seed,
             weights,
-            scenario.seed,
-        )
-        .map_err(|e| ScenarioError::Invalid {
-            field: "controller".into(),
-            value: String::new(),
-            reason: e.to_string(),
         })?;
-        Ok(Self::with_controller(scenario, Box::new(controller)))
+        Ok(Self::with_controller(scenario, controller))
     }
 
     /// Builds the simulation around any controller (a baseline, say).
@@ -179,10 +182,7 @@ impl Simulation {
                 scenario.run.steady_start(),
                 scenario.run.estimation_start(),
             ),
-            riccati_w_c1: position_riccati_weights(
-                &scenario.vehicle,
-                &scenario.controller.position_critic,
-            ),
+            riccati_w_c1: riccati_w_c1(scenario),
             memo: ExogenousMemo::default(),
             failure: None,
             out: ControlOutput::default(),
@@ -248,15 +248,21 @@ impl Simulation {
         self.riccati_w_c1
     }
 
-    /// The current critic weights.
-    pub fn weights(&self) -> CriticWeights {
-        let (w1, w2) = AdpController::weights(&self.ctrl);
-        CriticWeights {
+    /// The current critic weights, for a controller that has critics.
+    pub fn weights(&self) -> Option<CriticWeights> {
+        let (w1, w2) = self.controller.critic_weights(&self.ctrl)?;
+        Some(CriticWeights {
             w_c1: w1.to_vec(),
             w_c2: w2.to_vec(),
             learned_for: self.t,
             scenario: self.scenario.name.clone(),
-        }
+        })
+    }
+
+    /// Whether the controller has critics (their weights, HJB residuals and switches are then
+    /// part of the telemetry).
+    pub fn has_critics(&self) -> bool {
+        self.controller.critic_weights(&self.ctrl).is_some()
     }
 
     /// Whether the run stopped on a limit.
@@ -284,16 +290,14 @@ impl Simulation {
     /// switches, probing, limits, record rate and dt take effect now, keeping the current state (the
     /// critic weights and observer states carry over). Returns the fields that only take effect after
     /// a reset ([`Scenario::fields_needing_reset`]).
-    pub fn apply_live(&mut self, scenario: &Scenario) -> Result<Vec<&'static str>, SimError> {
+    pub fn apply_live(&mut self, scenario: &Scenario) -> Result<Vec<String>, SimError> {
         scenario.validate()?;
-        let controller =
-            AdpController::new(&scenario.vehicle, &scenario.controller, None, scenario.seed)
-                .map_err(|e| ScenarioError::Invalid {
-                    field: "controller".into(),
-                    value: String::new(),
-                    reason: e.to_string(),
-                })?;
-        self.apply_live_with(scenario, Box::new(controller))
+        let controller = scenario.controller.build(&BuildContext {
+            vehicle: &scenario.vehicle,
+            seed: scenario.seed,
+            weights: None,
+        })?;
+        self.apply_live_with(scenario, controller)
     }
 
     /// [`Simulation::apply_live`] with another controller (built for `scenario`) in place of the
@@ -302,7 +306,7 @@ impl Simulation {
         &mut self,
         scenario: &Scenario,
         controller: Box<dyn Controller>,
-    ) -> Result<Vec<&'static str>, SimError> {
+    ) -> Result<Vec<String>, SimError> {
         scenario.validate()?;
         let pending = self.scenario.fields_needing_reset(scenario);
         let ctrl = self.ctrl;
@@ -323,8 +327,7 @@ impl Simulation {
                 .controller_rate
                 .map(|r| ((1.0 / (r * self.dt)).round() as u64).max(1));
         }
-        self.riccati_w_c1 =
-            position_riccati_weights(&scenario.vehicle, &scenario.controller.position_critic);
+        self.riccati_w_c1 = riccati_w_c1(scenario);
         self.memo = ExogenousMemo::default();
         let base = self.scenario.base_dir.clone();
         self.scenario = scenario.clone();

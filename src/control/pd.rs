@@ -7,13 +7,19 @@
 use super::attitude::{
     RollExtraction, desired_body_rates, resolve_attitude, steady_state_force, steady_state_torque,
 };
-use super::command_filter::CommandFilter;
-use super::{ControlInput, ControlOutput, Controller, ControllerState};
-use crate::model::{Vehicle, Wrench};
+use serde::{Deserialize, Serialize};
 
-/// Gains of the PD baseline, as natural frequencies and damping ratios of the error dynamics.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct PdGains {
+use super::command_filter::{CommandFilter, CommandFilterConfig};
+use super::{BuildContext, ControlInput, ControlOutput, Controller, ControllerKind, ControllerState};
+use crate::scenario::ScenarioError;
+use crate::model::{Vehicle, Wrench};
+use crate::settings::{Describe, Range, Setting, Visitor};
+
+/// Settings of the PD baseline: the gains as natural frequencies and damping ratios of the error
+/// dynamics, and its command filter.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PdConfig {
     /// Position loop natural frequency, rad/s.
     pub position_frequency: f64,
     /// Position loop damping ratio.
@@ -22,9 +28,12 @@ pub struct PdGains {
     pub attitude_frequency: f64,
     /// Attitude loop damping ratio.
     pub attitude_damping: f64,
+    /// The roll/pitch command filter (the ADP controller's defaults, so both resolve the attitude
+    /// alike).
+    pub command_filter: CommandFilterConfig,
 }
 
-impl Default for PdGains {
+impl Default for PdConfig {
     /// A position loop at 2 rad/s and an attitude loop at 15 rad/s, both near critical damping:
     /// the bandwidth separation of a usual cascade, and about the closed-loop bandwidths the
     /// paper's learned weights give.
@@ -34,7 +43,52 @@ impl Default for PdGains {
             position_damping: 1.0,
             attitude_frequency: 15.0,
             attitude_damping: 0.9,
+            command_filter: CommandFilterConfig::default(),
         }
+    }
+}
+
+impl Describe for PdConfig {
+    fn describe(&mut self, v: &mut dyn Visitor) {
+        const POSITION_FREQUENCY: Setting = Setting::new(
+            "position_frequency",
+            "position ω_n",
+            "natural frequency of the position error dynamics",
+        )
+        .unit("rad/s")
+        .range(Range::positive(1e3));
+        const POSITION_DAMPING: Setting = Setting::new(
+            "position_damping",
+            "position ζ",
+            "damping ratio of the position error dynamics",
+        )
+        .range(Range::positive(100.0));
+        const ATTITUDE_FREQUENCY: Setting = Setting::new(
+            "attitude_frequency",
+            "attitude ω_n",
+            "natural frequency of the attitude error dynamics",
+        )
+        .unit("rad/s")
+        .range(Range::positive(1e3));
+        const ATTITUDE_DAMPING: Setting = Setting::new(
+            "attitude_damping",
+            "attitude ζ",
+            "damping ratio of the attitude error dynamics",
+        )
+        .range(Range::positive(100.0));
+        v.number(&POSITION_FREQUENCY, &mut self.position_frequency);
+        v.number(&POSITION_DAMPING, &mut self.position_damping);
+        v.number(&ATTITUDE_FREQUENCY, &mut self.attitude_frequency);
+        v.number(&ATTITUDE_DAMPING, &mut self.attitude_damping);
+        v.section("command_filter", "Command filter", &mut |v| {
+            self.command_filter.describe(v)
+        });
+    }
+}
+
+impl ControllerKind for PdConfig {
+    fn build(&self, ctx: &BuildContext<'_>) -> Result<Box<dyn Controller>, ScenarioError> {
+        Ok(Box::new(PdController::new(ctx.vehicle, self)))
     }
 }
 
@@ -48,27 +102,22 @@ mod layout {
 #[derive(Clone, Debug)]
 pub struct PdController {
     vehicle: Vehicle,
-    gains: PdGains,
+    gains: PdConfig,
     filter: CommandFilter,
     max_tilt: f64,
 }
 
 impl PdController {
-    /// The baseline for `vehicle` with `gains`, using the ADP controller's command filter settings
-    /// (natural frequency, damping, tilt limit) so that both resolve the attitude alike.
-    pub fn new(
-        vehicle: &Vehicle,
-        gains: PdGains,
-        filter: &super::adp::CommandFilterConfig,
-    ) -> Self {
+    /// The baseline for `vehicle` with the settings `cfg`.
+    pub fn new(vehicle: &Vehicle, cfg: &PdConfig) -> Self {
         Self {
             vehicle: vehicle.clone(),
-            gains,
+            gains: cfg.clone(),
             filter: CommandFilter {
-                natural_frequency: filter.natural_frequency,
-                damping: filter.damping,
+                natural_frequency: cfg.command_filter.natural_frequency,
+                damping: cfg.command_filter.damping,
             },
-            max_tilt: filter.max_tilt,
+            max_tilt: cfg.command_filter.max_tilt,
         }
     }
 }

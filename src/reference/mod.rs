@@ -1,0 +1,213 @@
+//! Desired trajectories P_d(t), psi_d(t) with analytic derivatives (Assumption 3).
+//!
+//! Each kind of trajectory is one file with its settings beside it; [`ReferenceSpec`] is the
+//! scenario's `[reference]` section, one variant per kind, registered in the `references!` list
+//! below. Adding a trajectory is a new file plus one line there.
+
+pub mod circle;
+pub mod helix;
+pub mod hover;
+pub mod lissajous;
+
+use crate::math::DetMath;
+use crate::settings::{Describe, Range, Setting, Visitor};
+use nalgebra::Vector3;
+use serde::{Deserialize, Serialize};
+
+/// The desired trajectory and the derivatives the controller needs at one instant.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct ReferenceSample {
+    /// P_d, m.
+    pub position: Vector3<f64>,
+    /// v_d = dP_d/dt, m/s.
+    pub velocity: Vector3<f64>,
+    /// a_d = d²P_d/dt², m/s².
+    pub acceleration: Vector3<f64>,
+    /// psi_d, rad.
+    pub yaw: f64,
+    /// dpsi_d/dt, rad/s.
+    pub yaw_rate: f64,
+    /// d²psi_d/dt², rad/s².
+    pub yaw_accel: f64,
+}
+
+/// A trajectory the vehicle is asked to follow: the template every reference fulfils.
+pub trait Reference {
+    /// The desired position, yaw and their derivatives at time `t` (s).
+    fn sample(&self, t: f64) -> ReferenceSample;
+}
+
+/// Desired yaw: `psi_d(t) = value + rate * t`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct YawProfile {
+    /// psi_d at t = 0, rad.
+    #[serde(default)]
+    pub value: f64,
+    /// Constant yaw rate, rad/s.
+    #[serde(default)]
+    pub rate: f64,
+}
+
+impl Default for YawProfile {
+    fn default() -> Self {
+        Self {
+            value: std::f64::consts::PI / 12.0,
+            rate: 0.0,
+        }
+    }
+}
+
+impl YawProfile {
+    /// psi_d and its derivatives at `t`, with the position part left at zero.
+    fn sample(&self, t: f64) -> ReferenceSample {
+        ReferenceSample {
+            yaw: self.value + self.rate * t,
+            yaw_rate: self.rate,
+            yaw_accel: 0.0,
+            ..Default::default()
+        }
+    }
+}
+
+impl Describe for YawProfile {
+    fn describe(&mut self, v: &mut dyn Visitor) {
+        const VALUE: Setting = Setting::new("value", "yaw ψ_d(0)", "desired yaw at t = 0")
+            .unit("rad")
+            .range(Range::symmetric(100.0));
+        const RATE: Setting = Setting::new("rate", "yaw rate", "constant desired yaw rate")
+            .unit("rad/s")
+            .range(Range::symmetric(10.0));
+        v.number(&VALUE, &mut self.value);
+        v.number(&RATE, &mut self.rate);
+    }
+}
+
+/// The yaw section of a reference (every kind has one).
+fn describe_yaw(yaw: &mut YawProfile, v: &mut dyn Visitor) {
+    v.section("yaw", "desired yaw", &mut |v| yaw.describe(v));
+}
+
+/// What every kind of reference provides besides [`Reference`].
+pub trait ReferenceKind: Reference + Describe {
+    /// Its desired yaw.
+    fn yaw(&self) -> &YawProfile;
+}
+
+/// Registers the kinds of reference: `"toml name" => Variant(Type)`.
+macro_rules! references {
+    ($($kind:literal => $variant:ident($ty:ty)),* $(,)?) => {
+        /// The scenario's `[reference]`: one of the trajectories quadsim ships, chosen by `kind`.
+        #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+        #[serde(tag = "kind")]
+        pub enum ReferenceSpec {
+            $(
+                #[doc = concat!("`kind = \"", $kind, "\"`")]
+                #[serde(rename = $kind)]
+                $variant($ty),
+            )*
+        }
+
+        /// The TOML names of every kind of reference.
+        pub const REFERENCE_KINDS: &[&str] = &[$($kind),*];
+
+        impl ReferenceSpec {
+            /// Short name of the kind.
+            pub fn kind_name(&self) -> &'static str {
+                match self {
+                    $(ReferenceSpec::$variant(_) => $kind,)*
+                }
+            }
+            /// The default reference of a kind, by its TOML name.
+            pub fn default_of(kind: &str) -> Option<Self> {
+                match kind {
+                    $($kind => Some(ReferenceSpec::$variant(<$ty>::default())),)*
+                    _ => None,
+                }
+            }
+            /// The chosen kind's own settings and behaviour.
+            pub fn kind(&self) -> &dyn ReferenceKind {
+                match self {
+                    $(ReferenceSpec::$variant(r) => r,)*
+                }
+            }
+            fn kind_mut(&mut self) -> &mut dyn ReferenceKind {
+                match self {
+                    $(ReferenceSpec::$variant(r) => r,)*
+                }
+            }
+        }
+
+        impl Reference for ReferenceSpec {
+            fn sample(&self, t: f64) -> ReferenceSample {
+                match self {
+                    $(ReferenceSpec::$variant(r) => r.sample(t),)*
+                }
+            }
+        }
+    };
+}
+
+references! {
+    "helix" => Helix(helix::Helix),
+    "hover" => Hover(hover::Hover),
+    "circle" => Circle(circle::Circle),
+    "lissajous" => Lissajous(lissajous::Lissajous),
+}
+
+impl Default for ReferenceSpec {
+    fn default() -> Self {
+        ReferenceSpec::paper_helix()
+    }
+}
+
+impl ReferenceSpec {
+    /// Section 5: `P_d = [0.5 cos 0.5t, 0.5 sin 0.5t, 0.05t + 0.5]`, `psi_d = pi/12`.
+    pub fn paper_helix() -> Self {
+        ReferenceSpec::Helix(helix::Helix::default())
+    }
+
+    /// The yaw profile of any reference.
+    pub fn yaw(&self) -> &YawProfile {
+        self.kind().yaw()
+    }
+}
+
+/// The `kind` setting of `[reference]`.
+pub const KIND: Setting = Setting::new("kind", "reference type", "which trajectory to follow");
+
+impl Describe for ReferenceSpec {
+    fn describe(&mut self, v: &mut dyn Visitor) {
+        if let Some(kind) = v.choice(&KIND, self.kind_name(), REFERENCE_KINDS)
+            && let Some(new) = ReferenceSpec::default_of(kind)
+        {
+            *self = new;
+        }
+        self.kind_mut().describe(v);
+    }
+}
+
+/// `a cos(w t)` with its first two derivatives.
+fn harmonic_cos(a: f64, w: f64, t: f64) -> (f64, f64, f64) {
+    let (s, c) = (w * t).dsin_cos();
+    (a * c, -a * w * s, -a * w * w * c)
+}
+
+/// `a sin(w t + phase)` with its first two derivatives.
+fn harmonic_sin(a: f64, w: f64, phase: f64, t: f64) -> (f64, f64, f64) {
+    let (s, c) = (w * t + phase).dsin_cos();
+    (a * s, a * w * c, -a * w * w * s)
+}
+
+/// A horizontal circle `[c_x + r cos(w t), c_y + r sin(w t)]` with its derivatives (shared by the
+/// helix and the circle).
+fn horizontal_circle(
+    center: [f64; 2],
+    radius: f64,
+    omega: f64,
+    t: f64,
+) -> ([f64; 2], [f64; 2], [f64; 2]) {
+    let (x, vx, ax) = harmonic_cos(radius, omega, t);
+    let (y, vy, ay) = harmonic_sin(radius, omega, 0.0, t);
+    ([center[0] + x, center[1] + y], [vx, vy], [ax, ay])
+}

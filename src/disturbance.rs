@@ -38,7 +38,7 @@ pub enum DisturbanceSpec {
         /// d_a, N·m.
         torque: [f64; 3],
     },
-    /// The paper's compound disturbances (Section 5, REFERENCE.md item 6), with their coefficients:
+    /// The paper's compound disturbances (Section 5, docs/paper.md §3.6), with their coefficients:
     /// `d_p = [bp_x + ap (sin t + sin 0.5t - cos 0.8t), bp_y + ap (cos t + sin 0.5t - cos 0.8t),
     ///         bp_z + ap sin 1.5t]`,
     /// `d_a = [ba_x + aa (sin t + sin 0.5t), ba_y + aa (cos t + sin 0.5t), ba_z + aa sin t sin 0.5t]`.

@@ -5,7 +5,7 @@
 
 use serde::{Deserialize, Serialize};
 
-/// Number of terms of the position critic basis (eq. 75, REFERENCE.md).
+/// Number of terms of the position critic basis (eq. 75, docs/paper.md §4.1).
 pub const POSITION_BASIS_LEN: usize = 9;
 /// Number of terms of the attitude critic basis (eq. 89).
 pub const ATTITUDE_BASIS_LEN: usize = 33;

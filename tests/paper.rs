@@ -1,4 +1,4 @@
-//! Reproduction of the paper's results (Section 5, REFERENCE.md's targets).
+//! Reproduction of the paper's results (Section 5, the targets of docs/paper.md §9).
 
 use std::sync::OnceLock;
 

@@ -6,7 +6,7 @@ use nalgebra::Vector3;
 
 use crate::model::{AttitudeTrig, Vehicle, gyroscopic_acceleration};
 
-/// Which pitch the roll formula of eq. 82 uses (REFERENCE.md item 4).
+/// Which pitch the roll formula of eq. 82 uses (docs/paper.md §3.4).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum RollExtraction {
@@ -81,7 +81,7 @@ pub fn desired_body_rates(
     )
 }
 
-/// Eq. 86 (dot restored per REFERENCE.md item 3): `tau_d = g_2^+(x_2d) (x_2d' - f_2(x_2d))`. The
+/// Eq. 86 (dot restored per docs/paper.md §3.3): `tau_d = g_2^+(x_2d) (x_2d' - f_2(x_2d))`. The
 /// pseudo-inverse of `g_2 = [0; I^-1]` keeps the rate rows: `tau_d = I (omega_d' + I^-1 (omega_d x I omega_d))`.
 pub fn steady_state_torque(
     vehicle: &Vehicle,

@@ -231,7 +231,7 @@ pub const POSITION_ERROR_NAMES: [&str; 6] = ["ex", "ey", "ez", "evx", "evy", "ev
 /// Names of the attitude error components e_2 (eq. 87).
 pub const ATTITUDE_ERROR_NAMES: [&str; 6] = ["ephi", "etheta", "epsi", "ep", "eq", "er"];
 
-/// The position critic basis (REFERENCE.md, recovered from the printed W_c1):
+/// The position critic basis (docs/paper.md §4.1, recovered from the printed W_c1):
 /// `[ex², ex·evx, ey², ey·evy, ez², ez·evz, evx², evy², evz²]`.
 pub const POSITION_BASIS: [Monomial; 9] = [
     Monomial::square(0),
@@ -246,7 +246,7 @@ pub const POSITION_BASIS: [Monomial; 9] = [
 ];
 
 /// The attitude critic basis, 33 terms. The first 12 are those the printed W_c2 fits
-/// (REFERENCE.md): `[ephi², ephi·ep, etheta², etheta·eq, epsi², epsi·er, ep², ep·eq, ep·er, eq², eq·er, er²]`.
+/// (docs/paper.md §4.2): `[ephi², ephi·ep, etheta², etheta·eq, epsi², epsi·er, ep², ep·eq, ep·er, eq², eq·er, er²]`.
 /// The paper does not print the other 21; ours are the remaining 9 quadratic cross terms (so the
 /// first 21 terms span every quadratic form of e_2) and 12 quartic terms that let the value
 /// function bend at large errors: the fourth power of each component, the squared products of

@@ -1,5 +1,5 @@
 //! The command filter that gives the attitude loop Theta_d and its first two derivatives
-//! (REFERENCE.md item 5: eqs. 85–86 need them; the paper does not say how it gets them).
+//! (docs/paper.md §3.5: eqs. 85–86 need them; the paper does not say how it gets them).
 //!
 //! A critically-damped-by-default second-order low-pass per channel:
 //! `x_f'' = w_n² (x_cmd - x_f) - 2 zeta w_n x_f'`. Its states are part of the closed loop's RK4.

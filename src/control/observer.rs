@@ -1,6 +1,6 @@
 //! The disturbance observers of the position (eq. 70) and attitude (eq. 83) subsystems.
 //!
-//! Generic form (eq. 17, second line corrected per REFERENCE.md item 2):
+//! Generic form (eq. 17, second line corrected per docs/paper.md §3.2):
 //! `z_dot = -l(x) (f(x) + g(x)(p(x) + U + z))`, `D_hat = z + p(x)`. With the paper's choice
 //! `p(x) = l x`, `l = [0 | L]`, `L = diag(l_k)` and `g = [0; G]`, only the rate rows matter:
 //! `p = L rate`, `z_dot = -L (f_rate + G (L rate + U + z))`. The estimation error then obeys

@@ -1,4 +1,4 @@
-//! The paper's compound disturbances (Section 5; docs/paper.md on the missing component).
+//! The paper's compound disturbances (Section 5; docs/paper.md §3.6 on the missing component).
 
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};

@@ -7,10 +7,14 @@
 //! ```text
 //!              2 (+y, CCW)
 //!              |
-//!  3 (-x, CW) -+- 1 (+x, CW)     tau_x = K_t l (u2 - u4)
+//!  1 (-x, CW) -+- 3 (+x, CW)     tau_x = K_t l (u2 - u4)
 //!              |                 tau_y = K_t l (u1 - u3)
 //!              4 (-y, CCW)
 //! ```
+//!
+//! With z up and tau = r x F, eq. 11's signs need rotor 1 on -x_B: its thrust then pitches +y
+//! ([`geometry::rotor_direction_body`] places the drawn rotors so; `src/model.rs` and
+//! `tests/physics.rs` use the same placement).
 //!
 //! Layers: [`SceneFrame`] (plain data) -> [`geometry`] (CPU tessellation) -> [`SceneRenderer`]
 //! (GPU) -> [`offscreen`] / [`callback`] / [`egui_offscreen`] (where it is drawn).

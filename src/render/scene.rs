@@ -71,7 +71,7 @@ pub struct VehiclePose {
     pub position: [f32; 3],
     /// Euler angles [phi, theta, psi], rad; world_from_body = Rz(psi) Ry(theta) Rx(phi) (eq. 7).
     pub euler: [f32; 3],
-    /// PWM duty of rotors 1..4 in [0, 1] (rotor 1 on +x body, 2 on +y, 3 on -x, 4 on -y).
+    /// PWM duty of rotors 1..4 in [0, 1] (rotor 1 on -x body, 2 on +y, 3 on +x, 4 on -y: eq. 11).
     pub pwm: [f32; 4],
 }
 

@@ -281,22 +281,11 @@ pub fn body_rates_from_euler_rates_dot(
     AttitudeTrig::new(attitude).body_rates_from_euler_rates_dot(attitude_rate)
 }
 
-/// Eq. 6: resultant of lift and gravity in the inertial frame, F = R_B^I z_u T - z_u m g_I.
-pub fn resultant_force_world(
-    vehicle: &Vehicle,
-    attitude: &Vector3<f64>,
-    thrust: f64,
-) -> Vector3<f64> {
-    resultant_force_world_trig(vehicle, &AttitudeTrig::new(attitude), thrust)
-}
-
-/// [`resultant_force_world`] from precomputed sines and cosines.
+/// Eq. 6: resultant of lift and gravity in the inertial frame, F = R_B^I z_u T - z_u m g_I. It takes
+/// the attitude's sines and cosines rather than the angles because the plant and the controller
+/// compute them once per instant and share them; this is the one place the force is written.
 #[inline]
-pub fn resultant_force_world_trig(
-    vehicle: &Vehicle,
-    trig: &AttitudeTrig,
-    thrust: f64,
-) -> Vector3<f64> {
+pub fn resultant_force_world(vehicle: &Vehicle, trig: &AttitudeTrig, thrust: f64) -> Vector3<f64> {
     trig.body_z_world() * thrust - Vector3::new(0.0, 0.0, vehicle.mass * vehicle.gravity)
 }
 
@@ -349,7 +338,7 @@ pub fn rigid_body_derivative_trig(
     d_p: &Vector3<f64>,
     d_a: &Vector3<f64>,
 ) -> RigidBodyState {
-    let force = resultant_force_world_trig(vehicle, trig, wrench.thrust);
+    let force = resultant_force_world(vehicle, trig, wrench.thrust);
     let accel = drag_acceleration(vehicle, &x.velocity) + (force + d_p) / vehicle.mass;
     let w = &x.body_rates;
     let inv_i = Vector3::new(

@@ -21,7 +21,7 @@ use super::probing::{ProbingConfig, ProbingSignal};
 use super::riccati::error_riccati;
 use super::{ControlInput, ControlOutput, Controller, ControllerState};
 use crate::model::{
-    Vehicle, Wrench, drag_acceleration, gyroscopic_acceleration, resultant_force_world_trig,
+    Vehicle, Wrench, drag_acceleration, gyroscopic_acceleration, resultant_force_world,
 };
 use crate::telemetry::{ATTITUDE_BASIS_LEN, POSITION_BASIS_LEN};
 
@@ -606,7 +606,7 @@ impl Controller for AdpController {
 
         // --- Observers (eqs. 70, 83), driven by the applied force and torque ---
         if self.observers {
-            let applied_force = resultant_force_world_trig(v, trig, out.actuation.wrench.thrust);
+            let applied_force = resultant_force_world(v, trig, out.actuation.wrench.thrust);
             let z1_dot = self.position_observer.z_dot(
                 &z1,
                 &x.velocity,

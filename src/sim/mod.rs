@@ -12,7 +12,7 @@ use crate::control::adp::{AdpController, CriticWeights, position_riccati_weights
 use crate::control::{Actuator, ControlInput, ControlOutput, Controller, ControllerState};
 use crate::disturbance::{Disturbance, DisturbanceSpec};
 use crate::model::{
-    AttitudeTrig, RigidBodyState, Vehicle, resultant_force_world_trig, rigid_body_derivative_trig,
+    AttitudeTrig, RigidBodyState, Vehicle, resultant_force_world, rigid_body_derivative_trig,
 };
 use crate::reference::{Reference, ReferenceSample, ReferenceSpec};
 use crate::scenario::{Scenario, ScenarioError};
@@ -451,7 +451,7 @@ impl Simulation {
         s.thrust = o.actuation.wrench.thrust;
         s.torque = o.actuation.wrench.torque.into();
         s.force_world =
-            resultant_force_world_trig(&self.vehicle, trig, o.actuation.wrench.thrust).into();
+            resultant_force_world(&self.vehicle, trig, o.actuation.wrench.thrust).into();
         s.hjb_residual = tel.hjb_residual;
         s.pi_flag = tel.pi_flag;
         s.saturated = o.actuation.saturated;

@@ -291,8 +291,8 @@ fn plot_signals(
     }
     // Grid lines at least 20 points apart (egui_plot's default, 8, fills a small plot with faint
     // lines), and the plot's background painted here as a plain rectangle: egui_plot's rounded
-    // one (a clip region of its own, a fan of slivers) costs a software rasteriser about a tenth
-    // of the frame.
+    // one (a clip region of its own, a fan of slivers) is far more work for a software
+    // rasteriser than one rectangle.
     let mut plot = plot
         .x_axis_label("t [s]")
         .y_axis_label(y_label)

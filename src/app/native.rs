@@ -361,8 +361,8 @@ pub fn run_gui(args: &GuiArgs) -> Result<(), GuiError> {
             .with_inner_size(args.size.0)
             .with_min_inner_size([640.0, 400.0]),
         renderer: eframe::Renderer::Wgpu,
-        // The interface is flat colours (no gradients to band), and dithering costs a software
-        // rasteriser about a sixth of the frame.
+        // The interface is flat colours (no gradients to band), and dithering is per-pixel work
+        // that a software rasteriser pays for on every frame.
         dithering: false,
         // The smoke test sizes the window itself.
         persist_window: args.frames.is_none(),

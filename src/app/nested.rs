@@ -1,5 +1,5 @@
 //! The native window paints the interface with [`crate::render::EguiMeshPainter`] instead of
-//! egui_wgpu's painter (see that module for why: 6× cheaper fills on a software rasteriser).
+//! egui_wgpu's painter (see that module for why: much cheaper fills on a software rasteriser).
 //!
 //! eframe's painter cannot be replaced, so the app runs in an inner egui context: each frame it
 //! gets eframe's raw input, the app builds its interface in it, and its output goes back to eframe

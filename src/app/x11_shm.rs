@@ -2,8 +2,8 @@
 //!
 //! Why: on a software rasteriser (lavapipe) without DRI3 (Xvfb, remote-less servers without a
 //! GPU), Mesa's Vulkan WSI sends every frame through the X socket as a `PutImage` request (its
-//! MIT-SHM path needs DRI3). At 1280x720 that is 3.7 MB a frame, written in 220 KB pieces while
-//! the server drains them; the next frame's round trips then wait for the server to finish. Here
+//! MIT-SHM path needs DRI3). At 1280x720 that is 3.7 MB a frame, written in pieces while the
+//! server drains them; the next frame's round trips then wait for the server to finish. Here
 //! the frame is written once into a shared segment and the server copies it from there
 //! (`ShmPutImage`); two segments alternate, so the server copies one while the next frame is
 //! drawn.

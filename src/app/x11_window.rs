@@ -1,9 +1,10 @@
 //! The native window on a software rasteriser under X11, presented through MIT-SHM.
 //!
 //! eframe presents through a Vulkan swapchain. With lavapipe on an X server without DRI3 (Xvfb,
-//! servers on machines without a GPU) Mesa turns every present into a 3.7 MB `PutImage` through
-//! the X socket (1280x720), and eframe's per-frame window queries then wait for the server to
-//! digest it: about 9 ms of a 24 ms frame here. This window does what eframe does for the app
+//! servers on machines without a GPU) Mesa turns every present into a whole-frame `PutImage`
+//! through the X socket (3.7 MB at 1280x720), and eframe's per-frame window queries then wait for
+//! the server to digest it, which makes presentation a large share of each frame. Shared memory
+//! avoids the copy through the socket. This window does what eframe does for the app
 //! (winit events through egui-winit, one egui context, the same painter and 3D views as
 //! [`crate::render::EguiOffscreen::with_mesh_painter`], persistence in eframe's `app.ron`) but
 //! paints offscreen and hands the frame to [`super::x11_shm::ShmPresenter`].

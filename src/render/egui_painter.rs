@@ -1,8 +1,9 @@
 //! A painter for egui's tessellated output with a branch-free shader (`shaders/egui_mesh.wgsl`).
 //!
 //! Why: egui_wgpu's fragment shader carries a branch for "predictable texture filtering" that a
-//! software rasteriser (lavapipe) evaluates for every pixel although a uniform switches it off; a
-//! full-window fill then costs 25–27 ms there instead of 4 ms, and an interface is mostly fills.
+//! software rasteriser (lavapipe) evaluates for every pixel although a uniform switches it off, so
+//! every fill costs several times what it costs with a plain shader, and an interface is mostly
+//! fills.
 //! This painter draws the same meshes (same vertex format, premultiplied gamma-space blending,
 //! the same texture handling) with a plain shader. The native window uses it through
 //! [`crate::app::nested`]: egui runs the app in an inner context, and one full-window paint callback

@@ -87,7 +87,7 @@ pub const MSAA_ENV: &str = "QUADSIM_MSAA";
 
 /// The MSAA sample count the scene renders with on `adapter`: 4 where `format` and the depth
 /// format support it on a hardware adapter; 1 on a software rasteriser (lavapipe, llvmpipe,
-/// SwiftShader), where every extra sample is paid on the CPU (4x costs about 3x the frame time there)
+/// SwiftShader), where every extra sample is paid on the CPU (4 samples multiply the frame time)
 /// and the lines are anti-aliased analytically in the shader anyway. `QUADSIM_MSAA=1|4` overrides
 /// (4 still needs the adapter's support); another value is ignored with a warning.
 pub fn supported_sample_count(adapter: &wgpu::Adapter, format: wgpu::TextureFormat) -> u32 {

@@ -7,9 +7,13 @@
 //! Everything here reads text that comes from outside (a pasted link, the browser's address bar):
 //! nothing panics, every failure is a [`ShareError`] that says what is wrong, and the sizes are
 //! bounded before any work is done. Native and wasm builds use the same code, so
-//! `quadsim run --url '<link>'` decodes exactly the TOML the page decodes. The codec itself needs
-//! nothing beyond std; [`scenario_from_url`] adds the scenario parsing both use.
+//! `quadsim run --url '<link>'` decodes exactly the TOML the page decodes. The base64url codec is
+//! the `base64` crate's and percent-decoding the `percent-encoding` crate's; this module adds the
+//! link's rules around them (size bounds, the version prefix, which escapes are allowed, errors
+//! that say where the text is wrong), and [`scenario_from_url`] the scenario parsing both use.
 
+use base64::Engine as _;
+use base64::engine::general_purpose::URL_SAFE_NO_PAD;
 use thiserror::Error;
 
 use crate::scenario::{Scenario, ScenarioError};
@@ -99,7 +103,7 @@ pub fn encode_scenario_param(toml: &str) -> Result<String, ShareError> {
     }
     let mut out = String::with_capacity(VERSION_PREFIX.len() + toml.len().div_ceil(3) * 4);
     out.push_str(VERSION_PREFIX);
-    base64url_encode_into(toml.as_bytes(), &mut out);
+    URL_SAFE_NO_PAD.encode_string(toml.as_bytes(), &mut out);
     Ok(out)
 }
 
@@ -224,9 +228,10 @@ fn param_values<'a>(part: &'a str, name: &'a str) -> impl Iterator<Item = &'a st
         })
 }
 
-/// Percent-decodes a parameter value. Only ASCII escapes are meaningful in base64url text; `+` is
-/// a space in form encoding, and a space is no base64url character, so it is kept for the
-/// base64 decoder to reject.
+/// Percent-decodes a parameter value. Only ASCII escapes are meaningful in base64url text, so an
+/// escape that is cut short, not hex, or above `%7F` is refused with its position (the
+/// `percent-encoding` crate itself passes such text through unchanged). `+` is a space in form
+/// encoding, and a space is no base64url character, so it is kept for the base64 decoder to reject.
 fn percent_decode(raw: &str) -> Result<String, ShareError> {
     if raw.len() > MAX_PARAM_CHARS * 3 {
         return Err(ShareError::TooLong {
@@ -234,41 +239,23 @@ fn percent_decode(raw: &str) -> Result<String, ShareError> {
             max: MAX_PARAM_CHARS * 3,
         });
     }
-    if !raw.contains('%') {
-        return Ok(raw.to_owned());
-    }
-    let bytes = raw.as_bytes();
-    let mut out = String::with_capacity(raw.len());
-    let mut i = 0;
-    while i < bytes.len() {
-        if bytes[i] == b'%' {
-            let hex = bytes
-                .get(i + 1..i + 3)
-                .ok_or(ShareError::BadPercentEscape { position: i })?;
-            let decoded = match (hex_value(hex[0]), hex_value(hex[1])) {
-                (Some(hi), Some(lo)) if hi < 8 => hi << 4 | lo,
-                _ => return Err(ShareError::BadPercentEscape { position: i }),
-            };
-            out.push(char::from(decoded));
-            i += 3;
-        } else {
-            // Copy the whole (possibly multi-byte) character starting here.
-            let rest = &raw[i..];
-            let ch = rest.chars().next().unwrap_or('\u{FFFD}');
-            out.push(ch);
-            i += ch.len_utf8().max(1);
+    for (position, _) in raw.match_indices('%') {
+        // Two hex digits (checked first: `from_str_radix` would also take a sign) of an ASCII byte.
+        let ascii_escape = raw.get(position + 1..position + 3).is_some_and(|hex| {
+            hex.bytes().all(|b| b.is_ascii_hexdigit())
+                && u8::from_str_radix(hex, 16).is_ok_and(|byte| byte.is_ascii())
+        });
+        if !ascii_escape {
+            return Err(ShareError::BadPercentEscape { position });
         }
     }
-    Ok(out)
-}
-
-fn hex_value(byte: u8) -> Option<u8> {
-    match byte {
-        b'0'..=b'9' => Some(byte - b'0'),
-        b'a'..=b'f' => Some(byte - b'a' + 10),
-        b'A'..=b'F' => Some(byte - b'A' + 10),
-        _ => None,
-    }
+    // Every escape is ASCII and the rest is the (UTF-8) input itself, so the result is UTF-8.
+    percent_encoding::percent_decode_str(raw)
+        .decode_utf8()
+        .map(std::borrow::Cow::into_owned)
+        .map_err(|e| ShareError::BadPercentEscape {
+            position: e.valid_up_to(),
+        })
 }
 
 /// What to name as the version of a value without a known prefix: its text up to the first `.`,
@@ -286,37 +273,10 @@ fn version_of(value: &str) -> String {
     shown
 }
 
-const BASE64URL: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789-_";
-
-fn base64url_encode_into(bytes: &[u8], out: &mut String) {
-    for chunk in bytes.chunks(3) {
-        let b = [
-            chunk[0],
-            *chunk.get(1).unwrap_or(&0),
-            *chunk.get(2).unwrap_or(&0),
-        ];
-        let n = u32::from(b[0]) << 16 | u32::from(b[1]) << 8 | u32::from(b[2]);
-        let digits = chunk.len() + 1;
-        for k in 0..digits {
-            let index = (n >> (18 - 6 * k)) & 0x3f;
-            out.push(char::from(BASE64URL[index as usize]));
-        }
-    }
-}
-
-fn base64url_digit(c: u8) -> Option<u32> {
-    let value = match c {
-        b'A'..=b'Z' => c - b'A',
-        b'a'..=b'z' => c - b'a' + 26,
-        b'0'..=b'9' => c - b'0' + 52,
-        b'-' => 62,
-        b'_' => 63,
-        _ => return None,
-    };
-    Some(u32::from(value))
-}
-
-/// Decodes unpadded base64url; trailing `=` padding is tolerated, anything else is not.
+/// Decodes unpadded base64url; up to two trailing `=` (padding some encoders add) are tolerated,
+/// anything else the strict decoder refuses (foreign characters, impossible lengths, non-zero
+/// trailing bits: two texts never decode to the same bytes) is a [`ShareError::BadBase64`] that
+/// says where.
 fn base64url_decode(text: &str) -> Result<Vec<u8>, ShareError> {
     let trimmed = text.trim_end_matches('=');
     if text.len() - trimmed.len() > 2 {
@@ -324,43 +284,26 @@ fn base64url_decode(text: &str) -> Result<Vec<u8>, ShareError> {
             reason: "too much `=` padding".into(),
         });
     }
-    let bytes = trimmed.as_bytes();
-    if bytes.len() % 4 == 1 {
-        return Err(ShareError::BadBase64 {
-            reason: format!(
-                "{} characters is no valid length (the link may be cut short)",
-                bytes.len()
-            ),
-        });
-    }
-    let mut out = Vec::with_capacity(bytes.len() / 4 * 3 + 2);
-    for (chunk_index, chunk) in bytes.chunks(4).enumerate() {
-        let mut n: u32 = 0;
-        for (k, &c) in chunk.iter().enumerate() {
-            let digit = base64url_digit(c).ok_or_else(|| {
-                let position = chunk_index * 4 + k;
+    URL_SAFE_NO_PAD.decode(trimmed).map_err(|e| {
+        let reason = match e {
+            base64::DecodeError::InvalidByte(position, _) => {
                 let shown: String = trimmed
                     .get(position..)
                     .and_then(|rest| rest.chars().next())
                     .map_or_else(String::new, |ch| ch.escape_default().collect());
-                ShareError::BadBase64 {
-                    reason: format!("character '{shown}' at position {position}"),
-                }
-            })?;
-            n |= digit << (18 - 6 * k);
-        }
-        let produced = chunk.len() - 1;
-        let all = [(n >> 16) as u8, (n >> 8) as u8, n as u8];
-        // Bits beyond the last whole byte must be zero: otherwise the text was not made by an
-        // encoder (two texts would decode to the same bytes).
-        if produced < 3 && n & (0x00ff_ffff >> (8 * produced)) != 0 {
-            return Err(ShareError::BadBase64 {
-                reason: "non-zero trailing bits (the link may be cut short)".into(),
-            });
-        }
-        out.extend_from_slice(&all[..produced]);
-    }
-    Ok(out)
+                format!("character '{shown}' at position {position}")
+            }
+            base64::DecodeError::InvalidLength(_) => format!(
+                "{} characters is no valid length (the link may be cut short)",
+                trimmed.len()
+            ),
+            base64::DecodeError::InvalidLastSymbol(..) => {
+                "non-zero trailing bits (the link may be cut short)".into()
+            }
+            base64::DecodeError::InvalidPadding => "misplaced `=` padding".into(),
+        };
+        ShareError::BadBase64 { reason }
+    })
 }
 
 #[cfg(test)]
@@ -406,9 +349,7 @@ mod tests {
             ("fooba", "Zm9vYmE"),
             ("foobar", "Zm9vYmFy"),
         ] {
-            let mut out = String::new();
-            base64url_encode_into(plain.as_bytes(), &mut out);
-            assert_eq!(out, coded);
+            assert_eq!(URL_SAFE_NO_PAD.encode(plain), coded);
             assert_eq!(base64url_decode(coded).unwrap(), plain.as_bytes());
         }
         assert_eq!(base64url_decode("Zm8=").unwrap(), b"fo");

@@ -15,6 +15,9 @@ use quadsim::sim::{Metrics, PAPER_W_C1, SimError, Simulation};
 
 /// Exit code for invalid input.
 pub const EXIT_INPUT: u8 = 1;
+/// Exit code when no graphics adapter is available (or no window can be opened on it).
+#[cfg(feature = "gui")]
+pub const EXIT_NO_ADAPTER: u8 = 3;
 /// Exit code for a diverged simulation.
 pub const EXIT_DIVERGED: u8 = 4;
 
@@ -178,10 +181,6 @@ pub fn dispatch(cli: Cli) -> Result<(), CliError> {
     }
 }
 
-/// Exit code when no graphics adapter is available.
-#[cfg(feature = "gui")]
-pub const EXIT_NO_ADAPTER: u8 = quadsim::render::offscreen::EXIT_NO_ADAPTER as u8;
-
 #[cfg(feature = "gui")]
 impl From<quadsim::render::RenderError> for CliError {
     fn from(e: quadsim::render::RenderError) -> Self {
@@ -198,8 +197,12 @@ impl From<quadsim::render::RenderError> for CliError {
 
 #[cfg(feature = "gui")]
 fn gui_error(e: quadsim::app::native::GuiError) -> CliError {
+    use quadsim::app::native::GuiErrorKind;
     CliError {
-        code: e.code,
+        code: match e.kind {
+            GuiErrorKind::Input => EXIT_INPUT,
+            GuiErrorKind::Graphics => EXIT_NO_ADAPTER,
+        },
         message: e.message,
     }
 }

@@ -1,5 +1,5 @@
 //! `quadsim figures`: every paper figure is produced and non-trivial; without an adapter the
-//! command says what to install and exits with its own code.
+//! commands (`figures`, `screenshot`) say what to install and exit with their own code.
 #![cfg(feature = "gui")]
 
 use std::collections::HashSet;
@@ -75,6 +75,23 @@ fn figures_without_an_adapter_name_the_package_and_exit_3() {
     assert!(err.contains("mesa-vulkan-drivers"), "{err}");
     assert!(!err.contains("panicked"), "{err}");
     assert!(!dir.join("fig03-weights.png").exists());
+}
+
+#[test]
+fn screenshot_without_an_adapter_names_the_package_and_exits_3() {
+    let out_png =
+        std::env::temp_dir().join(format!("quadsim-noadapter-{}.png", std::process::id()));
+    let out = Command::new(env!("CARGO_BIN_EXE_quadsim"))
+        .args(["screenshot", "--out"])
+        .arg(&out_png)
+        .env("WGPU_BACKEND", "dx12")
+        .output()
+        .expect("runs");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(3), "{err}");
+    assert!(err.contains("mesa-vulkan-drivers"), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(!out_png.exists());
 }
 
 #[test]

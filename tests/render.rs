@@ -191,7 +191,6 @@ fn missing_backend_is_a_no_adapter_error_not_a_panic() {
         Err(e) => panic!("expected NoAdapter, got {e}"),
         Ok(_) => panic!("expected no adapter for {backends:?}"),
     }
-    assert_eq!(render::EXIT_NO_ADAPTER, 3);
 }
 
 fn synthetic_recording(seconds: f64, dt: f64) -> Recording {

@@ -10,19 +10,23 @@ use eframe::egui;
 use super::files::{ScreenshotResult, request_screenshot};
 use super::layout::View;
 use super::{GhostKind, QuadsimApp, UiState};
-use crate::render::{EXIT_NO_ADAPTER, EguiOffscreen, GpuContext, RenderError, write_png};
+use crate::render::{EguiOffscreen, GpuContext, RenderError, write_png};
 use crate::scenario::{DEFAULT_SCENARIO, Scenario};
 
-/// Exit code for invalid input (as the rest of the CLI).
-const EXIT_INPUT: u8 = 1;
-/// Exit code for "no graphics adapter" as a `u8`.
-const EXIT_GPU: u8 = EXIT_NO_ADAPTER as u8;
+/// What kind of failure a GUI command had: the CLI (`src/cli.rs`) turns it into its exit code.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum GuiErrorKind {
+    /// Invalid input: scenario, flags, files.
+    Input,
+    /// No graphics adapter, or no window could be opened on it.
+    Graphics,
+}
 
-/// A failure of a GUI command: exit code and one line.
+/// A failure of a GUI command: its kind and one line.
 #[derive(Debug)]
 pub struct GuiError {
-    /// Exit code (1 input, 3 no graphics adapter / window).
-    pub code: u8,
+    /// Input or graphics.
+    pub kind: GuiErrorKind,
     /// One-line reason.
     pub message: String,
 }
@@ -30,7 +34,7 @@ pub struct GuiError {
 impl GuiError {
     fn input(message: impl Into<String>) -> Self {
         Self {
-            code: EXIT_INPUT,
+            kind: GuiErrorKind::Input,
             message: message.into(),
         }
     }
@@ -38,7 +42,7 @@ impl GuiError {
 
 fn no_adapter_message(e: &RenderError) -> GuiError {
     GuiError {
-        code: EXIT_GPU,
+        kind: GuiErrorKind::Graphics,
         message: match e {
             RenderError::NoAdapter { .. } => e.to_string(),
             other => format!(
@@ -350,7 +354,7 @@ pub fn run_gui(args: &GuiArgs) -> Result<(), GuiError> {
             app
         })
         .map_err(|message| GuiError {
-            code: EXIT_GPU,
+            kind: GuiErrorKind::Graphics,
             message,
         })?;
         return finish(args, &outcome);
@@ -384,12 +388,12 @@ pub fn run_gui(args: &GuiArgs) -> Result<(), GuiError> {
         }),
     );
     if let Err(e) = result {
-        let code = match e {
-            eframe::Error::Wgpu(_) => EXIT_GPU,
-            _ => EXIT_INPUT,
+        let kind = match e {
+            eframe::Error::Wgpu(_) => GuiErrorKind::Graphics,
+            _ => GuiErrorKind::Input,
         };
         return Err(GuiError {
-            code,
+            kind,
             message: format!(
                 "could not open the window: {e} (the GUI needs a display and a graphics driver; \
                  without a GPU install mesa-vulkan-drivers; without a display use `quadsim screenshot`)"

@@ -35,9 +35,9 @@ pub use egui_painter::{
     EguiMeshPainter, NestedPaint, painted_by_mesh_painter, painted_by_mesh_painter_id,
 };
 pub use offscreen::{
-    EXIT_NO_ADAPTER, FrameRows, GpuContext, MSAA_ENV, OFFSCREEN_FORMAT, OffscreenScene,
-    RenderError, RgbaImage, TextureReadback, max_supported_sample_count, read_png, render_scene,
-    supported_sample_count, write_png,
+    FrameRows, GpuContext, MSAA_ENV, OFFSCREEN_FORMAT, OffscreenScene, RenderError, RgbaImage,
+    TextureReadback, max_supported_sample_count, read_png, render_scene, supported_sample_count,
+    write_png,
 };
 pub use renderer::{DEPTH_FORMAT, SceneRenderer, SceneTarget};
 pub use scene::{

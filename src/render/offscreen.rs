@@ -7,9 +7,6 @@ use super::camera::OrbitCamera;
 use super::renderer::{SceneRenderer, SceneTarget};
 use super::scene::SceneFrame;
 
-/// Process exit code for "no graphics adapter" (for the CLI).
-pub const EXIT_NO_ADAPTER: i32 = 3;
-
 /// Colour format of offscreen images (gamma-space RGBA, 8 bits per channel).
 pub const OFFSCREEN_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
 

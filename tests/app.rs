@@ -2,7 +2,8 @@
 //! by their accessible labels, exactly as a user (or a screen reader) reaches them.
 //!
 //! The snapshot tests render through wgpu and need a graphics adapter (software Vulkan:
-//! `apt-get install mesa-vulkan-drivers libvulkan1`); without one they FAIL, never skip.
+//! `apt-get install mesa-vulkan-drivers libvulkan1`); without one each says it is skipped and
+//! passes, unless `QUADSIM_REQUIRE_GPU=1` (as in CI) makes that a failure ([`common::gpu_or_skip`]).
 //! `UPDATE_SNAPSHOTS=1 cargo test --test app` rewrites `tests/snapshots/*.png`.
 #![cfg(feature = "gui")]
 
@@ -11,6 +12,8 @@ use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
 use quadsim::app::QuadsimApp;
 use quadsim::scenario::Scenario;
+
+mod common;
 
 const SIZE: [f32; 2] = [1280.0, 720.0];
 
@@ -293,14 +296,11 @@ fn state_json_reports_time_and_control_rects() {
     }
 }
 
-fn gpu_or_fail() {
-    if let Err(e) = quadsim::render::GpuContext::new() {
-        panic!("the snapshot tests need a graphics adapter and found none: {e}");
-    }
-}
-
-fn gpu_app(name: &str, t: f64, ghost: bool) -> Harness<'static, QuadsimApp> {
-    gpu_or_fail();
+/// The app rendered through wgpu at `t`, or `None` where there is no adapter (the test is then
+/// skipped, see [`common::gpu_or_skip`]).
+fn gpu_app(name: &str, t: f64, ghost: bool) -> Option<Harness<'static, QuadsimApp>> {
+    // kittest makes its own wgpu device; this probe only decides whether there is an adapter.
+    common::gpu_or_skip()?;
     let s = scenario(name);
     let mut h = Harness::builder()
         .with_size(SIZE)
@@ -312,7 +312,7 @@ fn gpu_app(name: &str, t: f64, ghost: bool) -> Harness<'static, QuadsimApp> {
     }
     h.state_mut().run_to(t);
     h.run_steps(3);
-    h
+    Some(h)
 }
 
 fn snapshot_options() -> egui_kittest::SnapshotOptions {
@@ -323,19 +323,25 @@ fn snapshot_options() -> egui_kittest::SnapshotOptions {
 
 #[test]
 fn snapshot_main_layout() {
-    let mut h = gpu_app("paper-tracking", 20.0, false);
+    let Some(mut h) = gpu_app("paper-tracking", 20.0, false) else {
+        return;
+    };
     h.snapshot_options("app_main_layout", &snapshot_options());
 }
 
 #[test]
 fn snapshot_ghost_comparison() {
-    let mut h = gpu_app("paper-tracking", 12.0, true);
+    let Some(mut h) = gpu_app("paper-tracking", 12.0, true) else {
+        return;
+    };
     h.snapshot_options("app_ghost_comparison", &snapshot_options());
 }
 
 #[test]
 fn snapshot_help_overlay() {
-    let mut h = gpu_app("paper-learning", 5.0, false);
+    let Some(mut h) = gpu_app("paper-learning", 5.0, false) else {
+        return;
+    };
     h.key_press(egui::Key::H);
     h.run_steps(3);
     h.snapshot_options("app_help_overlay", &snapshot_options());

@@ -1,16 +1,22 @@
-//! `quadsim figures`: every paper figure is produced and non-trivial; without an adapter the
-//! commands (`figures`, `screenshot`) say what to install and exit with their own code.
+//! `quadsim figures` and `quadsim screenshot`: every paper figure is produced and non-trivial;
+//! without an adapter the commands say what to install and exit with their own code. The tests
+//! that render skip (and say so) on a machine without an adapter unless `QUADSIM_REQUIRE_GPU=1`
+//! ([`common::gpu_or_skip`]).
 #![cfg(feature = "gui")]
 
 use std::collections::HashSet;
 use std::process::Command;
 
 use quadsim::figures::{paper_figures, paper_runs, write_figures};
-use quadsim::render::offscreen::{GpuContext, read_png};
+use quadsim::render::offscreen::read_png;
+
+mod common;
 
 #[test]
 fn every_paper_figure_is_written_and_non_trivial() {
-    let gpu = GpuContext::new().expect("a graphics adapter (CI installs mesa-vulkan-drivers)");
+    let Some(gpu) = common::gpu_or_skip() else {
+        return;
+    };
     let runs = paper_runs(|_, _| {}).expect("the paper's runs");
     let dir = std::env::temp_dir().join(format!("quadsim-figures-{}", std::process::id()));
     let written = write_figures(&gpu, &runs, &dir, |_, _| {}).expect("figures");
@@ -96,6 +102,10 @@ fn screenshot_without_an_adapter_names_the_package_and_exits_3() {
 
 #[test]
 fn screenshot_command_writes_the_app_layout_and_single_views() {
+    // The command finds the adapter the same way (and `WGPU_BACKEND` reaches it too).
+    if common::gpu_or_skip().is_none() {
+        return;
+    }
     let dir = std::env::temp_dir().join(format!("quadsim-screenshot-{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("dir");
     for view in ["all", "3d", "weights"] {

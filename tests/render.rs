@@ -1,7 +1,8 @@
 //! GPU tests of the 3D renderer and the headless egui renderer.
 //!
 //! They need a graphics adapter: on a machine without GPU install the software Vulkan driver
-//! (`apt-get install mesa-vulkan-drivers libvulkan1`). Without one they FAIL (never skip).
+//! (`apt-get install mesa-vulkan-drivers libvulkan1`). Without one each says it is skipped and
+//! passes, unless `QUADSIM_REQUIRE_GPU=1` (as in CI) makes that a failure ([`common::gpu_or_skip`]).
 //! Images are written to `$CARGO_TARGET_TMPDIR/render-tests/` for inspection.
 //! `UPDATE_GOLDEN=1 cargo test --test render` rewrites `tests/golden/*.png`.
 #![cfg(feature = "gui")]
@@ -18,12 +19,7 @@ use quadsim::render::{
 };
 use quadsim::telemetry::{Recording, Sample};
 
-fn gpu() -> GpuContext {
-    match GpuContext::new() {
-        Ok(gpu) => gpu,
-        Err(e) => panic!("the GPU tests need a graphics adapter and found none: {e}"),
-    }
-}
+mod common;
 
 fn out_dir() -> PathBuf {
     let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("render-tests");
@@ -69,7 +65,9 @@ fn is_path_color(p: [u8; 4]) -> bool {
 
 #[test]
 fn helix_pixels_are_path_colours_and_background_is_background() {
-    let gpu = gpu();
+    let Some(gpu) = common::gpu_or_skip() else {
+        return;
+    };
     let frame = helix_frame();
     let camera = OrbitCamera::fitted(&frame.bounds());
     let (w, h) = (640u32, 480u32);
@@ -143,7 +141,9 @@ fn small_scene() -> (SceneFrame, OrbitCamera) {
 
 #[test]
 fn small_scene_matches_golden_image() {
-    let gpu = gpu();
+    let Some(gpu) = common::gpu_or_skip() else {
+        return;
+    };
     let (frame, camera) = small_scene();
     let image = render::render_scene(&gpu, &frame, &camera, 160, 120).expect("render");
     save("small_scene.png", &image);
@@ -241,7 +241,9 @@ fn distinct_colors(image: &RgbaImage) -> usize {
 
 #[test]
 fn egui_offscreen_renders_a_plot_and_a_scene_callback() {
-    let gpu = gpu();
+    let Some(gpu) = common::gpu_or_skip() else {
+        return;
+    };
     let rec = synthetic_recording(20.0, 0.01);
     let opts = PlotOptions {
         w_c1_optimal: Some(std::array::from_fn(|k| k as f64 + 1.0)),
@@ -279,7 +281,9 @@ fn egui_offscreen_renders_a_plot_and_a_scene_callback() {
 
 #[test]
 fn all_plots_render_offscreen() {
-    let gpu = gpu();
+    let Some(gpu) = common::gpu_or_skip() else {
+        return;
+    };
     let rec = synthetic_recording(30.0, 0.005);
     let ghost = synthetic_recording(25.0, 0.01);
     let opts = PlotOptions {
@@ -299,7 +303,9 @@ fn all_plots_render_offscreen() {
 
 #[test]
 fn full_scene_from_recording_with_ghost() {
-    let gpu = gpu();
+    let Some(gpu) = common::gpu_or_skip() else {
+        return;
+    };
     let rec = synthetic_recording(40.0, 0.01);
     let ghost = synthetic_recording(40.0, 0.02);
     let reference: Vec<[f64; 3]> = rec.samples.iter().map(|s| s.position_ref).collect();
@@ -330,7 +336,9 @@ fn full_scene_from_recording_with_ghost() {
 fn paper_scenario_screenshot_shows_the_path_where_the_camera_projects_it() {
     use quadsim::scenario::Scenario;
     use quadsim::sim::Simulation;
-    let gpu = gpu();
+    let Some(gpu) = common::gpu_or_skip() else {
+        return;
+    };
     let s = Scenario::builtin("paper-tracking").expect("built-in scenario");
     let mut sim = Simulation::new(&s).expect("scenario");
     sim.run_until(20.0).expect("run");
@@ -380,7 +388,9 @@ fn paper_scenario_screenshot_shows_the_path_where_the_camera_projects_it() {
 fn mesh_painter_paints_the_app_layout_like_egui_wgpu() {
     use quadsim::app::{QuadsimApp, UiState};
     use quadsim::scenario::Scenario;
-    let gpu = gpu();
+    let Some(gpu) = common::gpu_or_skip() else {
+        return;
+    };
     let scenario = Scenario::builtin("paper-tracking").expect("built-in scenario");
     let mut app = QuadsimApp::new(scenario, UiState::default());
     app.has_renderer = true;
@@ -422,7 +432,9 @@ fn mesh_painter_paints_the_app_layout_like_egui_wgpu() {
 fn repainting_only_what_changed_matches_a_full_repaint_while_the_run_plays() {
     use quadsim::app::{QuadsimApp, UiState};
     use quadsim::scenario::Scenario;
-    let gpu = gpu();
+    let Some(gpu) = common::gpu_or_skip() else {
+        return;
+    };
     let app = || {
         let scenario = Scenario::builtin("paper-tracking").expect("built-in scenario");
         let mut app = QuadsimApp::new(scenario, UiState::default());

@@ -7,12 +7,8 @@ use std::io::Write;
 use crate::sim::Metrics;
 use crate::telemetry::{ATTITUDE_BASIS_LEN, Recording, Sample};
 
-/// The CSV header: one column per scalar of a [`Sample`], comma-separated.
-pub fn csv_header() -> String {
-    csv_columns().join(",")
-}
-
-/// The CSV column names, in the order [`write_csv`] writes them.
+/// The CSV column names (the header): one column per scalar of a [`Sample`], in the order
+/// [`write_csv`] writes them.
 pub fn csv_columns() -> Vec<String> {
     let mut cols: Vec<String> = vec!["t".into()];
     let v3 = |cols: &mut Vec<String>, name: &str, axes: [&str; 3]| {
@@ -310,7 +306,7 @@ mod tests {
         let text = written(&rec);
         let lines: Vec<&str> = text.lines().collect();
         assert_eq!(lines.len(), 3);
-        assert_eq!(lines[0], csv_header());
+        assert_eq!(lines[0], csv_columns().join(","));
         let columns = csv_columns().len();
         assert!(lines[1..].iter().all(|l| l.split(',').count() == columns));
         assert!(lines[1].starts_with("0.1,0.0000001,-0.25,"), "{}", lines[1]);

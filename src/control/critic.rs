@@ -39,35 +39,15 @@ pub struct CriticEvaluation {
 }
 
 impl<const N: usize> CriticSettings<N> {
-    /// `nabla V = nabla phi_c^T W`: the gradient of the approximate value function (eq. 41).
-    #[inline]
-    pub fn value_gradient(&self, e: &[f64; 6], w: &[f64]) -> [f64; 6] {
-        self.value_gradient_in(&self.basis, e, w)
-    }
-
-    /// [`CriticSettings::value_gradient`] over a given basis: called with a compile-time basis
+    /// `nabla V = nabla phi_c^T W`: the gradient of the approximate value function
+    /// V_hat = W^T phi_c(e) (eq. 41) over a given basis: called with a compile-time basis
     /// ([`super::basis::PositionBasis`], [`super::basis::AttitudeBasis`]) the code is straight-line.
     #[inline(always)]
     pub fn value_gradient_in(&self, basis: &impl Basis<N>, e: &[f64; 6], w: &[f64]) -> [f64; 6] {
         basis.gradient_transpose_times(&basis.gradients(e), w)
     }
 
-    /// The approximate value function V_hat = W^T phi_c(e) (eq. 41).
-    pub fn value(&self, e: &[f64; 6], w: &[f64]) -> f64 {
-        self.basis
-            .iter()
-            .zip(w)
-            .map(|(m, wk)| wk * m.value(e))
-            .sum()
-    }
-
-    /// Eq. 42 (75, 89): `U_E = -1/2 R^-1 g^T nabla phi_c^T W`.
-    #[inline]
-    pub fn feedback_input(&self, e: &[f64; 6], w: &[f64]) -> [f64; 3] {
-        self.feedback_input_in(&self.basis, e, w)
-    }
-
-    /// [`CriticSettings::feedback_input`] over a given basis.
+    /// Eq. 42 (75, 89): `U_E = -1/2 R^-1 g^T nabla phi_c^T W`, over a given basis.
     #[inline(always)]
     pub fn feedback_input_in(&self, basis: &impl Basis<N>, e: &[f64; 6], w: &[f64]) -> [f64; 3] {
         let grad = self.value_gradient_in(basis, e, w);

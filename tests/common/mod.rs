@@ -27,13 +27,14 @@ pub fn gpu_or_skip() -> Option<GpuContext> {
                 .name()
                 .unwrap_or("a graphical test")
                 .to_owned();
-            // Straight to the process's stderr: the test harness captures `eprintln!` of passing
-            // tests, and this line is meant to be seen in `cargo test`'s output.
-            let _ = writeln!(
-                std::io::stderr(),
+            let line = format!(
                 "{test}: skipped: no graphics adapter (install mesa-vulkan-drivers for lavapipe; \
-                 {REQUIRE_GPU_ENV}=1 makes this a failure)"
+                 {REQUIRE_GPU_ENV}=1 makes this a failure)\n"
             );
+            // Straight to the process's stderr, in one write: the test harness captures
+            // `eprintln!` of passing tests, and this line is meant to be seen in `cargo test`'s
+            // output, whole, between the harness's own lines.
+            let _ = std::io::stderr().write_all(line.as_bytes());
             None
         }
         Err(e) => panic!("the graphics adapter could not be set up: {e}"),

@@ -15,8 +15,8 @@
 //! With z up and tau = r x F, eq. 11's signs put rotor 1 on -x_B, 3 on +x_B, 2 on +y_B, 4 on -y_B.
 //! tau_x = K_t l (u2 - u4), tau_y = K_t l (u1 - u3), tau_z = K_o (u1 - u2 + u3 - u4).
 
-use crate::settings::{Describe, Range, Setting, Visitor};
 use crate::math::DetMath;
+use crate::settings::{Describe, Range, Setting, Visitor};
 use nalgebra::{Matrix3, Matrix4, Vector3, Vector4};
 use serde::{Deserialize, Serialize};
 

@@ -196,10 +196,11 @@ impl Describe for InitialState {
         .unit("rad")
         .range(Range::symmetric(100.0))
         .reset();
-        const BODY_RATES: Setting = Setting::new("body_rates", "body rates ω", "initial body rates")
-            .unit("rad/s")
-            .range(Range::symmetric(1e3))
-            .reset();
+        const BODY_RATES: Setting =
+            Setting::new("body_rates", "body rates ω", "initial body rates")
+                .unit("rad/s")
+                .range(Range::symmetric(1e3))
+                .reset();
         v.numbers(&POSITION, &mut self.position);
         v.numbers(&VELOCITY, &mut self.velocity);
         v.numbers(&ATTITUDE, &mut self.attitude);
@@ -229,7 +230,12 @@ impl Describe for IntegratorConfig {
         if let Some(rate) = self.controller_rate
             && self.dt > 0.0
         {
-            v.constraint(&CONTROLLER_RATE, None, rate, Range::closed(1.0, 1.0 / self.dt));
+            v.constraint(
+                &CONTROLLER_RATE,
+                None,
+                rate,
+                Range::closed(1.0, 1.0 / self.dt),
+            );
         }
     }
 }
@@ -239,13 +245,19 @@ impl RunConfig {
     fn describe_with_step(&mut self, v: &mut dyn Visitor, dt: f64) {
         self.describe(v);
         if dt.is_finite() && dt > 0.0 {
-            v.constraint(&Self::RECORD_RATE, None, self.record_rate, Range::positive(1.0 / dt));
+            v.constraint(
+                &Self::RECORD_RATE,
+                None,
+                self.record_rate,
+                Range::positive(1.0 / dt),
+            );
             v.constraint(&Self::DURATION, None, self.duration, Range::closed(dt, 1e5));
         }
     }
-    const DURATION: Setting = Setting::new("duration", "horizon", "simulated time (at least one step)")
-        .unit("s")
-        .range(Range::positive(1e5));
+    const DURATION: Setting =
+        Setting::new("duration", "horizon", "simulated time (at least one step)")
+            .unit("s")
+            .range(Range::positive(1e5));
     const RECORD_RATE: Setting = Setting::new(
         "record_rate",
         "record rate",
@@ -324,11 +336,18 @@ impl Describe for LimitConfig {
 
 impl Describe for OutputConfig {
     fn describe(&mut self, v: &mut dyn Visitor) {
-        const CSV: Setting = Setting::new("csv", "CSV file", "time series written by `quadsim run`");
-        const METRICS: Setting =
-            Setting::new("metrics", "metrics file", "metrics JSON written by `quadsim run`");
-        const WEIGHTS: Setting =
-            Setting::new("weights", "weights file", "learned weights written by `quadsim learn`");
+        const CSV: Setting =
+            Setting::new("csv", "CSV file", "time series written by `quadsim run`");
+        const METRICS: Setting = Setting::new(
+            "metrics",
+            "metrics file",
+            "metrics JSON written by `quadsim run`",
+        );
+        const WEIGHTS: Setting = Setting::new(
+            "weights",
+            "weights file",
+            "learned weights written by `quadsim learn`",
+        );
         v.optional_text(&CSV, &mut self.csv);
         v.optional_text(&METRICS, &mut self.metrics);
         v.optional_text(&WEIGHTS, &mut self.weights);
@@ -348,11 +367,21 @@ impl Describe for Scenario {
         v.text(&DESCRIPTION, &mut self.description);
         v.integer(&SEED, &mut self.seed);
         v.section("vehicle", "Vehicle", &mut |v| self.vehicle.describe(v));
-        v.section("initial", "Initial state", &mut |v| self.initial.describe(v));
-        v.section("reference", "Reference", &mut |v| self.reference.describe(v));
-        v.section("disturbance", "Disturbances", &mut |v| self.disturbance.describe(v));
-        v.section("controller", "Controller", &mut |v| self.controller.describe(v));
-        v.section("integrator", "Integrator", &mut |v| self.integrator.describe(v));
+        v.section("initial", "Initial state", &mut |v| {
+            self.initial.describe(v)
+        });
+        v.section("reference", "Reference", &mut |v| {
+            self.reference.describe(v)
+        });
+        v.section("disturbance", "Disturbances", &mut |v| {
+            self.disturbance.describe(v)
+        });
+        v.section("controller", "Controller", &mut |v| {
+            self.controller.describe(v)
+        });
+        v.section("integrator", "Integrator", &mut |v| {
+            self.integrator.describe(v)
+        });
         let dt = self.integrator.dt;
         v.section("run", "Run", &mut |v| self.run.describe_with_step(v, dt));
         v.section("limits", "Limits", &mut |v| self.limits.describe(v));
@@ -435,7 +464,10 @@ pub const BUILTIN_PREFIX: &str = "builtin:";
 pub fn builtin_weight_names() -> Vec<&'static str> {
     EMBEDDED_ASSETS
         .iter()
-        .filter_map(|(p, _)| p.strip_prefix("weights/").and_then(|p| p.strip_suffix(".json")))
+        .filter_map(|(p, _)| {
+            p.strip_prefix("weights/")
+                .and_then(|p| p.strip_suffix(".json"))
+        })
         .collect()
 }
 
@@ -687,12 +719,21 @@ impl Scenario {
                 .filter(|e| e.path.starts_with(prefix))
                 .collect::<Vec<_>>()
         };
-        for kind in REFERENCE_KINDS.iter().filter(|k| **k != base.reference.kind_name()) {
+        for kind in REFERENCE_KINDS
+            .iter()
+            .filter(|k| **k != base.reference.kind_name())
+        {
             let mut s = base.clone();
             s.reference = ReferenceSpec::default_of(kind).unwrap_or_default();
-            blocks.push((format!("[reference] kind = \"{kind}\""), section(&mut s, "reference.")));
+            blocks.push((
+                format!("[reference] kind = \"{kind}\""),
+                section(&mut s, "reference."),
+            ));
         }
-        for kind in DISTURBANCE_KINDS.iter().filter(|k| **k != base.disturbance.kind_name()) {
+        for kind in DISTURBANCE_KINDS
+            .iter()
+            .filter(|k| **k != base.disturbance.kind_name())
+        {
             let mut s = base.clone();
             s.disturbance = DisturbanceSpec::default_of(kind).unwrap_or_default();
             blocks.push((
@@ -700,7 +741,10 @@ impl Scenario {
                 section(&mut s, "disturbance."),
             ));
         }
-        for kind in CONTROLLER_KINDS.iter().filter(|k| **k != base.controller.kind_name()) {
+        for kind in CONTROLLER_KINDS
+            .iter()
+            .filter(|k| **k != base.controller.kind_name())
+        {
             let mut s = base.clone();
             s.controller = ControllerSpec::default_of(kind).unwrap_or_default();
             blocks.push((

@@ -275,7 +275,9 @@ impl Visitor for Validator {
     }
     fn sine_terms(&mut self, s: &Setting, v: &mut Vec<SineTerm>) {
         for (k, term) in v.iter_mut().enumerate() {
-            self.section(&format!("{}[{k}]", s.key), s.label, &mut |v| term.describe(v));
+            self.section(&format!("{}[{k}]", s.key), s.label, &mut |v| {
+                term.describe(v)
+            });
         }
     }
     fn constraint(&mut self, s: &Setting, index: Option<usize>, value: f64, range: Range) {
@@ -408,7 +410,10 @@ impl Visitor for PathAccess<'_> {
                 v.iter_mut().for_each(|e| *e = *x);
                 Ok(Value::Numbers(v.to_vec()))
             }
-            Some(other) => Err(format!("expected a list of {} numbers, found {other}", v.len())),
+            Some(other) => Err(format!(
+                "expected a list of {} numbers, found {other}",
+                v.len()
+            )),
         });
     }
     fn optional_number(&mut self, s: &Setting, v: &mut Option<f64>, _when_on: f64) {
@@ -572,7 +577,9 @@ impl Visitor for PathAccess<'_> {
     }
     fn sine_terms(&mut self, s: &Setting, v: &mut Vec<SineTerm>) {
         for (k, term) in v.iter_mut().enumerate() {
-            self.section(&format!("{}[{k}]", s.key), s.label, &mut |v| term.describe(v));
+            self.section(&format!("{}[{k}]", s.key), s.label, &mut |v| {
+                term.describe(v)
+            });
         }
     }
 }

@@ -103,13 +103,27 @@ fn single_step_advances_one_sample() {
 fn changing_a_gain_changes_the_scenario_the_sim_uses() {
     let mut h = app("paper-tracking");
     assert_eq!(
-        h.state().sim.scenario().controller.adp().unwrap().observers.position_gain,
+        h.state()
+            .sim
+            .scenario()
+            .controller
+            .adp()
+            .unwrap()
+            .observers
+            .position_gain,
         60.0
     );
     h.get_by_label("position gain l₁").set_value_accesskit(30.0);
     h.run_steps(3);
     assert_eq!(
-        h.state().sim.scenario().controller.adp().unwrap().observers.position_gain,
+        h.state()
+            .sim
+            .scenario()
+            .controller
+            .adp()
+            .unwrap()
+            .observers
+            .position_gain,
         30.0
     );
     assert!(h.state().field_errors.is_empty());
@@ -133,7 +147,14 @@ fn out_of_range_entry_is_refused_with_its_message_and_the_sim_keeps_running() {
     // The reason is shown beside the field.
     h.get_by_label(&msg);
     assert_eq!(
-        h.state().sim.scenario().controller.adp().unwrap().observers.position_gain,
+        h.state()
+            .sim
+            .scenario()
+            .controller
+            .adp()
+            .unwrap()
+            .observers
+            .position_gain,
         60.0
     );
     let t = h.state().time();
@@ -145,7 +166,14 @@ fn out_of_range_entry_is_refused_with_its_message_and_the_sim_keeps_running() {
     h.run_steps(3);
     assert!(h.state().field_errors.is_empty());
     assert_eq!(
-        h.state().sim.scenario().controller.adp().unwrap().observers.position_gain,
+        h.state()
+            .sim
+            .scenario()
+            .controller
+            .adp()
+            .unwrap()
+            .observers
+            .position_gain,
         50.0
     );
 }
@@ -171,7 +199,15 @@ fn ghost_run_without_observers_drifts_away() {
         !ghost.scenario.controller.adp().unwrap().observers.enabled,
         "the comparison has the observers off"
     );
-    assert!(h.state().scenario.controller.adp().unwrap().observers.enabled);
+    assert!(
+        h.state()
+            .scenario
+            .controller
+            .adp()
+            .unwrap()
+            .observers
+            .enabled
+    );
     click(&mut h, "max");
     click(&mut h, "Play");
     let mut frames = 0;
@@ -242,14 +278,26 @@ fn saving_and_reopening_a_scenario_round_trips() {
     // Change something, then reopen the file.
     h.get_by_label("attitude gain l₂").set_value_accesskit(2.0);
     h.run_steps(2);
-    assert_eq!(h.state().scenario.controller.adp().unwrap().observers.attitude_gain, 2.0);
+    assert_eq!(
+        h.state()
+            .scenario
+            .controller
+            .adp()
+            .unwrap()
+            .observers
+            .attitude_gain,
+        2.0
+    );
     if h.query_by_label("Open").is_none() {
         click(&mut h, "Files");
     }
     h.get_by_label("Open").click();
     h.run_steps(2);
     let mut reopened = h.state().scenario.clone();
-    assert_eq!(reopened.controller.adp().unwrap().observers.attitude_gain, 7.5);
+    assert_eq!(
+        reopened.controller.adp().unwrap().observers.attitude_gain,
+        7.5
+    );
     reopened.base_dir = saved.base_dir.clone();
     assert_eq!(reopened, saved);
     assert_eq!(h.state().time(), 0.0, "opening a scenario resets");
@@ -276,7 +324,15 @@ fn presets_load_with_one_click() {
     assert_eq!(h.state().scenario.name, "strong-disturbance");
     click(&mut h, "No observers");
     assert_eq!(h.state().scenario.name, "paper-no-observers");
-    assert!(!h.state().scenario.controller.adp().unwrap().observers.enabled);
+    assert!(
+        !h.state()
+            .scenario
+            .controller
+            .adp()
+            .unwrap()
+            .observers
+            .enabled
+    );
 }
 
 #[test]

@@ -84,9 +84,11 @@ fn riccati_weights_of_q1_r1_are_the_printed_w_c1() {
         );
     }
     // The library's closed form agrees with the independent iteration.
-    let lib =
-        quadsim::control::adp::position_riccati_weights(&s.vehicle, &s.controller.adp().unwrap().position_critic)
-            .expect("riccati");
+    let lib = quadsim::control::adp::position_riccati_weights(
+        &s.vehicle,
+        &s.controller.adp().unwrap().position_critic,
+    )
+    .expect("riccati");
     for (a, b) in w.iter().zip(lib) {
         assert!((a - b).abs() < 1e-9);
     }

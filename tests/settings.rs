@@ -61,7 +61,12 @@ fn every_built_in_scenario_round_trips() {
 #[test]
 fn defaults_are_valid_for_every_kind() {
     for s in every_kind() {
-        assert_eq!(s.validation_errors(), vec![], "{}", s.to_toml_string().unwrap());
+        assert_eq!(
+            s.validation_errors(),
+            vec![],
+            "{}",
+            s.to_toml_string().unwrap()
+        );
     }
 }
 
@@ -125,9 +130,14 @@ fn not_a_number_is_refused_everywhere() {
     let mut s = Scenario::with_defaults("nan");
     s.set("vehicle.mass", Value::Number(2.0)).unwrap();
     assert_eq!(s.vehicle.mass, 2.0);
-    let e = s.set("vehicle.inertia[1]", Value::Number(f64::NAN)).unwrap_err();
+    let e = s
+        .set("vehicle.inertia[1]", Value::Number(f64::NAN))
+        .unwrap_err();
     assert!(e.to_string().contains("vehicle.inertia[1]") && e.to_string().contains("finite"));
-    assert_eq!(s.vehicle.inertia[1], 0.03, "a refused write leaves the scenario as it was");
+    assert_eq!(
+        s.vehicle.inertia[1], 0.03,
+        "a refused write leaves the scenario as it was"
+    );
 }
 
 #[test]
@@ -146,7 +156,8 @@ fn settings_are_read_and_written_by_path() {
         .unwrap();
     assert!(!s.controller.adp().unwrap().observers.enabled);
     // A kind is written by name and brings that kind's defaults.
-    s.set("reference.kind", Value::Text("hover".into())).unwrap();
+    s.set("reference.kind", Value::Text("hover".into()))
+        .unwrap();
     assert_eq!(s.reference.kind_name(), "hover");
     s.set("reference.position", Value::Numbers(vec![1.0, 2.0, 3.0]))
         .unwrap();
@@ -183,7 +194,9 @@ fn readme_scenario_table_is_the_generated_one() {
         .find("<!-- settings-table:begin")
         .expect("the README marks the generated table");
     let start = readme[begin..].find('\n').unwrap() + begin + 1;
-    let end = readme.find("<!-- settings-table:end -->").expect("end marker");
+    let end = readme
+        .find("<!-- settings-table:end -->")
+        .expect("end marker");
     assert_eq!(
         readme[start..end].trim(),
         Scenario::settings_table().trim(),

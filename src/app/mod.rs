@@ -515,11 +515,10 @@ impl QuadsimApp {
 
     /// The learning phase, in words.
     pub fn learning_phase(&self) -> &'static str {
-        let any_learns = self
-            .scenario
-            .controller
-            .adp()
-            .is_some_and(|c| c.learning && (c.position_critic.learn || c.attitude_critic.learn));
+        let any_learns =
+            self.scenario.controller.adp().is_some_and(|c| {
+                c.learning && (c.position_critic.learn || c.attitude_critic.learn)
+            });
         if !any_learns {
             "tracking (weights frozen)"
         } else if self.sim.latest().probing {

@@ -17,7 +17,7 @@ use crate::settings::{Apply, Describe, Setting, Visitor, join};
 const ERROR_COLOR: Color32 = Color32::from_rgb(255, 110, 100);
 const RESET_COLOR: Color32 = Color32::from_rgb(240, 190, 80);
 /// Width of the label column, points.
-const LABEL_WIDTH: f32 = 150.0;
+const LABEL_WIDTH: f32 = 120.0;
 /// Top-level sections open when the panel first shows; their subsections are open too, except
 /// these (long lists a user rarely needs).
 const OPEN_SECTIONS: &[&str] = &["reference", "disturbance", "controller"];
@@ -83,6 +83,7 @@ impl TuningVisitor<'_> {
                     egui::vec2(LABEL_WIDTH, ui.spacing().interact_size.y),
                     egui::Layout::left_to_right(egui::Align::Center),
                     |ui| {
+                        ui.set_min_width(LABEL_WIDTH);
                         ui.add(egui::Label::new(rich).truncate())
                             .on_hover_text(format!("{path}: {}", s.help))
                     },
@@ -177,7 +178,7 @@ impl Visitor for TuningVisitor<'_> {
     }
     fn text(&mut self, s: &Setting, v: &mut String) {
         self.row(s, |ui, l| {
-            ui.add(egui::TextEdit::singleline(v).desired_width(160.0))
+            ui.add(egui::TextEdit::singleline(v).desired_width(120.0))
                 .labelled_by(l)
         });
     }
@@ -188,7 +189,7 @@ impl Visitor for TuningVisitor<'_> {
                 .add(
                     egui::TextEdit::singleline(&mut text)
                         .hint_text("none")
-                        .desired_width(160.0),
+                        .desired_width(120.0),
                 )
                 .labelled_by(l);
             if r.changed() {

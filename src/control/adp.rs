@@ -19,11 +19,13 @@ use super::critic::CriticSettings;
 use super::observer::{DisturbanceObserver, ObserverConfig};
 use super::probing::{ProbingConfig, ProbingSignal};
 use super::riccati::error_riccati;
-use super::{BuildContext, ControlInput, ControlOutput, Controller, ControllerKind, ControllerState};
-use crate::scenario::ScenarioError;
+use super::{
+    BuildContext, ControlInput, ControlOutput, Controller, ControllerKind, ControllerState,
+};
 use crate::model::{
     Vehicle, Wrench, drag_acceleration, gyroscopic_acceleration, resultant_force_world,
 };
+use crate::scenario::ScenarioError;
 use crate::settings::{Describe, Range, Setting, Visitor};
 use crate::telemetry::{ATTITUDE_BASIS_LEN, POSITION_BASIS_LEN};
 
@@ -181,10 +183,18 @@ impl Default for AdpConfig {
 impl CriticConfig {
     /// Walks the settings of a critic with `n` basis terms.
     fn describe_with(&mut self, v: &mut dyn Visitor, n: usize) {
-        const Q: Setting = Setting::new("q", "Q diagonal", "state weights of the cost (diagonal of Q_i)")
-            .range(Range::positive(1e6));
-        const R: Setting = Setting::new("r", "R diagonal", "input weights of the cost (diagonal of R_i)")
-            .range(Range::positive(1e6));
+        const Q: Setting = Setting::new(
+            "q",
+            "Q diagonal",
+            "state weights of the cost (diagonal of Q_i)",
+        )
+        .range(Range::positive(1e6));
+        const R: Setting = Setting::new(
+            "r",
+            "R diagonal",
+            "input weights of the cost (diagonal of R_i)",
+        )
+        .range(Range::positive(1e6));
         const ALPHA_1: Setting = Setting::new(
             "alpha_1",
             "α₁ (gradient rate)",
@@ -204,7 +214,8 @@ impl CriticConfig {
         )
         .range(Range::symmetric(1e6))
         .reset();
-        const LEARN: Setting = Setting::new("learn", "learns", "false freezes this critic's weights");
+        const LEARN: Setting =
+            Setting::new("learn", "learns", "false freezes this critic's weights");
         const WEIGHT_FLOOR: Setting = Setting::new(
             "weight_floor",
             "weight floor",
@@ -233,8 +244,11 @@ impl AdpConfig {
 
 impl Describe for AdpConfig {
     fn describe(&mut self, v: &mut dyn Visitor) {
-        const LEARNING: Setting =
-            Setting::new("learning", "learning", "master switch of both critics' update laws");
+        const LEARNING: Setting = Setting::new(
+            "learning",
+            "learning",
+            "master switch of both critics' update laws",
+        );
         const ALPHA_3: Setting = Setting::new(
             "alpha_3",
             "α₃ (switch, eq. 46)",
@@ -253,14 +267,18 @@ impl Describe for AdpConfig {
         if let Some(kind) = v.choice(&ROLL_EXTRACTION, current, RollExtraction::NAMES) {
             self.roll_extraction = RollExtraction::from_name(kind).unwrap_or_default();
         }
-        v.section("observers", "Observers", &mut |v| self.observers.describe(v));
+        v.section("observers", "Observers", &mut |v| {
+            self.observers.describe(v)
+        });
         v.section("position_critic", "Position critic", &mut |v| {
             self.position_critic.describe_with(v, POSITION_BASIS_LEN)
         });
         v.section("attitude_critic", "Attitude critic", &mut |v| {
             self.attitude_critic.describe_with(v, ATTITUDE_BASIS_LEN)
         });
-        v.section("probing", "Probing signal", &mut |v| self.probing.describe(v));
+        v.section("probing", "Probing signal", &mut |v| {
+            self.probing.describe(v)
+        });
         v.section("command_filter", "Command filter", &mut |v| {
             self.command_filter.describe(v)
         });

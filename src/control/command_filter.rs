@@ -42,13 +42,10 @@ impl Describe for CommandFilterConfig {
         .range(Range::positive(1e3));
         const DAMPING: Setting = Setting::new("damping", "damping ζ", "of the command filter")
             .range(Range::positive(100.0));
-        const MAX_TILT: Setting = Setting::new(
-            "max_tilt",
-            "max tilt",
-            "largest roll/pitch command",
-        )
-        .unit("rad")
-        .range(Range::positive(1.5));
+        const MAX_TILT: Setting =
+            Setting::new("max_tilt", "max tilt", "largest roll/pitch command")
+                .unit("rad")
+                .range(Range::positive(1.5));
         v.number(&NATURAL_FREQUENCY, &mut self.natural_frequency);
         v.number(&DAMPING, &mut self.damping);
         v.number(&MAX_TILT, &mut self.max_tilt);

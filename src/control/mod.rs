@@ -177,6 +177,8 @@ macro_rules! controllers {
         /// `kind` key the paper's controller (`"adp"`) is meant.
         #[derive(Clone, Debug, PartialEq, Serialize)]
         #[serde(tag = "kind")]
+        // A config, built once per run: its size does not matter.
+        #[allow(clippy::large_enum_variant)]
         pub enum ControllerSpec {
             $(
                 #[doc = concat!("`kind = \"", $kind, "\"`")]

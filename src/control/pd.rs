@@ -10,9 +10,11 @@ use super::attitude::{
 use serde::{Deserialize, Serialize};
 
 use super::command_filter::{CommandFilter, CommandFilterConfig};
-use super::{BuildContext, ControlInput, ControlOutput, Controller, ControllerKind, ControllerState};
-use crate::scenario::ScenarioError;
+use super::{
+    BuildContext, ControlInput, ControlOutput, Controller, ControllerKind, ControllerState,
+};
 use crate::model::{Vehicle, Wrench};
+use crate::scenario::ScenarioError;
 use crate::settings::{Describe, Range, Setting, Visitor};
 
 /// Settings of the PD baseline: the gains as natural frequencies and damping ratios of the error

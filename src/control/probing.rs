@@ -77,9 +77,12 @@ impl Describe for ProbingConfig {
         )
         .unit("N·m")
         .range(Range::closed(0.0, 10.0));
-        const SINUSOIDS: Setting =
-            Setting::new("sinusoids", "sinusoids per channel", "number of sinusoids per input channel")
-                .range(Range::closed(0.0, MAX_SINUSOIDS as f64));
+        const SINUSOIDS: Setting = Setting::new(
+            "sinusoids",
+            "sinusoids per channel",
+            "number of sinusoids per input channel",
+        )
+        .range(Range::closed(0.0, MAX_SINUSOIDS as f64));
         const MIN_FREQUENCY: Setting =
             Setting::new("min_frequency", "min frequency", "lowest probing frequency")
                 .unit("rad/s")
@@ -98,10 +101,13 @@ impl Describe for ProbingConfig {
         )
         .unit("s")
         .range(Range::closed(0.0, 1e6));
-        const DURATION: Setting =
-            Setting::new("duration", "duration", "probing stops after this time; 0 for never")
-                .unit("s")
-                .range(Range::closed(0.0, 1e6));
+        const DURATION: Setting = Setting::new(
+            "duration",
+            "duration",
+            "probing stops after this time; 0 for never",
+        )
+        .unit("s")
+        .range(Range::closed(0.0, 1e6));
         const SEED: Setting = Setting::new(
             "seed",
             "seed",

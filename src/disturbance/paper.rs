@@ -78,13 +78,17 @@ impl DisturbanceKind for PaperDisturbance {
 
 impl Describe for PaperDisturbance {
     fn describe(&mut self, v: &mut dyn Visitor) {
-        const FORCE_BIAS: Setting = Setting::new("force_bias", "force bias", "constant part of d_p")
-            .unit("N")
-            .range(Range::symmetric(1e3));
-        const FORCE_AMPLITUDE: Setting =
-            Setting::new("force_amplitude", "force amplitude", "amplitude of d_p's oscillation")
+        const FORCE_BIAS: Setting =
+            Setting::new("force_bias", "force bias", "constant part of d_p")
                 .unit("N")
                 .range(Range::symmetric(1e3));
+        const FORCE_AMPLITUDE: Setting = Setting::new(
+            "force_amplitude",
+            "force amplitude",
+            "amplitude of d_p's oscillation",
+        )
+        .unit("N")
+        .range(Range::symmetric(1e3));
         const TORQUE_BIAS: Setting =
             Setting::new("torque_bias", "torque bias", "constant part of d_a")
                 .unit("N·m")

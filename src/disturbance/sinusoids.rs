@@ -37,8 +37,8 @@ impl Describe for SineTerm {
     fn describe(&mut self, v: &mut dyn Visitor) {
         const AXIS: Setting = Setting::new("axis", "axis", "component: 0 = x, 1 = y, 2 = z")
             .range(Range::closed(0.0, 2.0));
-        const AMPLITUDE: Setting = Setting::new("amplitude", "A", "amplitude (N or N·m)")
-            .range(Range::symmetric(1e3));
+        const AMPLITUDE: Setting =
+            Setting::new("amplitude", "A", "amplitude (N or N·m)").range(Range::symmetric(1e3));
         const OMEGA: Setting = Setting::new("omega", "ω", "angular frequency")
             .unit("rad/s")
             .range(Range::symmetric(1e3));
@@ -94,11 +94,15 @@ impl DisturbanceKind for Sinusoids {
 
 impl Describe for Sinusoids {
     fn describe(&mut self, v: &mut dyn Visitor) {
-        const FORCE_BIAS: Setting = Setting::new("force_bias", "force bias", "constant part of d_p")
-            .unit("N")
-            .range(Range::symmetric(1e3));
-        const FORCE_TERMS: Setting =
-            Setting::new("force_terms", "force term", "sinusoids of d_p: {axis, amplitude, omega, phase}");
+        const FORCE_BIAS: Setting =
+            Setting::new("force_bias", "force bias", "constant part of d_p")
+                .unit("N")
+                .range(Range::symmetric(1e3));
+        const FORCE_TERMS: Setting = Setting::new(
+            "force_terms",
+            "force term",
+            "sinusoids of d_p: {axis, amplitude, omega, phase}",
+        );
         const TORQUE_BIAS: Setting =
             Setting::new("torque_bias", "torque bias", "constant part of d_a")
                 .unit("N·m")

@@ -3,7 +3,9 @@
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
-use super::{Reference, ReferenceKind, ReferenceSample, YawProfile, describe_yaw, horizontal_circle};
+use super::{
+    Reference, ReferenceKind, ReferenceSample, YawProfile, describe_yaw, horizontal_circle,
+};
 use crate::settings::{Describe, Range, Setting, Visitor};
 
 /// `P_d = [c_x + r cos(w t), c_y + r sin(w t), z0 + climb t]`.

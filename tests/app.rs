@@ -469,3 +469,31 @@ fn ghost_with_the_pd_baseline_controller_runs_in_lockstep() {
     assert_eq!(g.sim.metrics().controller, "PD baseline");
     assert!(g.sim.recording().len() > 100);
 }
+
+/// The tuning panel draws a widget for every described setting of the scenario in effect, with
+/// the label, unit and "(reset)" mark of the description.
+#[test]
+fn every_described_setting_is_in_the_tuning_panel() {
+    for name in ["paper-learning", "pd-baseline"] {
+        let mut h = app(name);
+        h.state_mut().tuning_expand_all = true;
+        h.run_steps(3);
+        let entries = quadsim::settings::entries(&mut h.state().draft.clone());
+        assert!(entries.len() > 20, "{name}: {} settings", entries.len());
+        for e in entries {
+            let s = e.setting;
+            let mut label = s.label.to_string();
+            if !s.unit.is_empty() {
+                label.push_str(&format!(" [{}]", s.unit));
+            }
+            if s.apply == quadsim::settings::Apply::Reset {
+                label.push_str(" (reset)");
+            }
+            assert!(
+                h.query_all_by_label(&label).next().is_some(),
+                "{name}: no widget for {} ({label:?})",
+                e.path
+            );
+        }
+    }
+}

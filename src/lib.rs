@@ -29,3 +29,6 @@ pub mod render;
 /// The browser entry point (`scripts/build-web.sh` builds it).
 #[cfg(all(target_arch = "wasm32", feature = "gui"))]
 pub mod web;
+/// The browser's downloads and file picker (the app's platform layer in a page).
+#[cfg(all(target_arch = "wasm32", feature = "gui"))]
+pub mod web_files;

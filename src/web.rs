@@ -10,14 +10,14 @@
 //! `quadsim_notice`. Query flags: `?webgl` forces WebGL2, `s=v1.…` carries a scenario
 //! ([`crate::share`]).
 
-use std::cell::{Cell, RefCell};
-use std::rc::Rc;
+use std::cell::Cell;
 
 use wasm_bindgen::JsCast as _;
 use wasm_bindgen::prelude::*;
 
 use crate::app::{QuadsimApp, default_scenario};
 use crate::scenario::Scenario;
+use crate::web_files::js_error_text;
 
 /// What the page's URL asks the app to start with.
 #[derive(Clone, Debug)]
@@ -204,113 +204,4 @@ fn element_by_id(id: &str) -> Option<web_sys::HtmlElement> {
         .get_element_by_id(id)?
         .dyn_into::<web_sys::HtmlElement>()
         .ok()
-}
-
-/// A JS error value as text (its `message` where it has one).
-fn js_error_text(value: &JsValue) -> String {
-    if let Some(error) = value.dyn_ref::<js_sys::Error>() {
-        return String::from(error.message());
-    }
-    value.as_string().unwrap_or_else(|| format!("{value:?}"))
-}
-
-/// Offers `text` to the user as a download named `file_name` (a scenario, a recording).
-pub fn download_text(file_name: &str, mime: &str, text: &str) -> Result<(), String> {
-    let parts = js_sys::Array::of1(&JsValue::from_str(text));
-    let options = web_sys::BlobPropertyBag::new();
-    options.set_type(mime);
-    let blob = web_sys::Blob::new_with_str_sequence_and_options(&parts, &options)
-        .map_err(|e| format!("cannot make the download: {}", js_error_text(&e)))?;
-    let url = web_sys::Url::create_object_url_with_blob(&blob)
-        .map_err(|e| format!("cannot make the download: {}", js_error_text(&e)))?;
-    let result = (|| {
-        let document = web_sys::window()
-            .and_then(|w| w.document())
-            .ok_or("no document")?;
-        let anchor = document
-            .create_element("a")
-            .map_err(|e| js_error_text(&e))?
-            .dyn_into::<web_sys::HtmlAnchorElement>()
-            .map_err(|_| "cannot create a link element")?;
-        anchor.set_href(&url);
-        anchor.set_download(file_name);
-        anchor.click();
-        Ok::<(), String>(())
-    })();
-    let _ = web_sys::Url::revoke_object_url(&url);
-    result
-}
-
-/// A text file the user picked through the browser's file dialog.
-#[derive(Clone, Debug)]
-pub struct UploadedFile {
-    pub name: String,
-    pub text: String,
-}
-
-/// The answer to [`pick_text_file`], filled in later (never blocks): poll it each frame.
-#[derive(Clone, Default)]
-pub struct PendingUpload(Rc<RefCell<Option<Result<UploadedFile, String>>>>);
-
-impl PendingUpload {
-    /// The picked file once read, or why it could not be; `None` while waiting (or if the user
-    /// cancelled the dialog).
-    pub fn take(&self) -> Option<Result<UploadedFile, String>> {
-        self.0.borrow_mut().take()
-    }
-}
-
-/// Largest file [`pick_text_file`] reads, bytes.
-pub const MAX_UPLOAD_BYTES: f64 = 32.0 * 1024.0 * 1024.0;
-
-/// Opens the browser's file dialog for a text file (`accept` like ".toml"); the file's text
-/// arrives in the returned [`PendingUpload`] and a repaint of `ctx` is requested then. Call it
-/// from a click handler (browsers open the dialog only right after a user gesture).
-pub fn pick_text_file(accept: &str, ctx: &eframe::egui::Context) -> Result<PendingUpload, String> {
-    let document = web_sys::window()
-        .and_then(|w| w.document())
-        .ok_or("no document")?;
-    let input = document
-        .create_element("input")
-        .map_err(|e| js_error_text(&e))?
-        .dyn_into::<web_sys::HtmlInputElement>()
-        .map_err(|_| "cannot create a file input")?;
-    input.set_type("file");
-    input.set_accept(accept);
-    let pending = PendingUpload::default();
-    let slot = pending.0.clone();
-    let ctx = ctx.clone();
-    let input_in_handler = input.clone();
-    let on_change = Closure::once_into_js(move || {
-        let Some(file) = input_in_handler.files().and_then(|files| files.get(0)) else {
-            return;
-        };
-        if file.size() > MAX_UPLOAD_BYTES {
-            *slot.borrow_mut() = Some(Err(format!(
-                "{} is too large ({} bytes)",
-                file.name(),
-                file.size()
-            )));
-            ctx.request_repaint();
-            return;
-        }
-        wasm_bindgen_futures::spawn_local(async move {
-            let result = wasm_bindgen_futures::JsFuture::from(file.text())
-                .await
-                .map_err(|e| format!("cannot read {}: {}", file.name(), js_error_text(&e)))
-                .and_then(|text| {
-                    text.as_string()
-                        .ok_or_else(|| format!("{} is not text", file.name()))
-                })
-                .map(|text| UploadedFile {
-                    name: file.name(),
-                    text,
-                });
-            *slot.borrow_mut() = Some(result);
-            ctx.request_repaint();
-        });
-    });
-    input.set_onchange(Some(on_change.unchecked_ref()));
-    input.click();
-    Ok(pending)
 }

@@ -1,7 +1,7 @@
 //! The Files menu in the browser: no file system, so the scenario TOML, the recording CSV, the
-//! metrics JSON and the critic weights are offered as downloads ([`crate::web::download_text`]),
+//! metrics JSON and the critic weights are offered as downloads ([`crate::web_files::download_text`]),
 //! and a scenario TOML is opened through the browser's file dialog
-//! ([`crate::web::pick_text_file`], read without blocking and picked up by the next frame).
+//! ([`crate::web_files::pick_text_file`], read without blocking and picked up by the next frame).
 
 use eframe::egui;
 
@@ -30,7 +30,7 @@ fn file_stem(name: &str) -> String {
 
 impl QuadsimApp {
     fn download(&mut self, file_name: &str, mime: &str, text: Result<String, String>) {
-        match text.and_then(|t| crate::web::download_text(file_name, mime, &t)) {
+        match text.and_then(|t| crate::web_files::download_text(file_name, mime, &t)) {
             Ok(()) => self.set_info(format!("{file_name} downloaded")),
             Err(e) => self.set_error(format!("{file_name}: {e}")),
         }
@@ -81,7 +81,7 @@ impl QuadsimApp {
 
     /// Opens the browser's file dialog for a scenario TOML; [`Self::poll_upload`] loads it.
     pub fn upload_scenario(&mut self, ctx: &egui::Context) {
-        match crate::web::pick_text_file(".toml,text/plain", ctx) {
+        match crate::web_files::pick_text_file(".toml,text/plain", ctx) {
             Ok(pending) => self.pending_upload = Some(pending),
             Err(e) => self.set_error(format!("open scenario: {e}")),
         }
@@ -109,7 +109,7 @@ impl QuadsimApp {
 
     /// Opens the browser's file dialog for a recording CSV; [`Self::poll_recording_upload`] shows it.
     pub fn upload_recording(&mut self, ctx: &egui::Context) {
-        match crate::web::pick_text_file(".csv,text/csv,text/plain", ctx) {
+        match crate::web_files::pick_text_file(".csv,text/csv,text/plain", ctx) {
             Ok(pending) => self.pending_recording = Some(pending),
             Err(e) => self.set_error(format!("open recording: {e}")),
         }

@@ -217,10 +217,10 @@ pub struct QuadsimApp {
     zoom_factor: f32,
     /// Web: the scenario file the user is uploading, until it has been read.
     #[cfg(target_arch = "wasm32")]
-    pending_upload: Option<crate::web::PendingUpload>,
+    pending_upload: Option<crate::web_files::PendingUpload>,
     /// Web: the recording CSV the user is uploading, until it has been read.
     #[cfg(target_arch = "wasm32")]
-    pending_recording: Option<crate::web::PendingUpload>,
+    pending_recording: Option<crate::web_files::PendingUpload>,
     /// Native: frames to run before exiting, and where to save a screenshot first.
     #[cfg(not(target_arch = "wasm32"))]
     pub auto_exit: Option<native::AutoExit>,

@@ -5,8 +5,9 @@
 //! gets eframe's raw input, the app builds its interface in it, and its output goes back to eframe
 //! (cursor, clipboard, IME, viewport commands such as screenshots and close, repaint requests). The
 //! outer context paints one full-window callback, [`crate::render::NestedPaint`], which draws the
-//! inner context's meshes and 3D views. `QUADSIM_EGUI_PAINTER=egui_wgpu` turns this off (egui_wgpu
-//! paints the app directly, as in the browser and in the tests).
+//! inner context's meshes and 3D views. It is the default on a CPU adapter (a software rasteriser,
+//! which it was made and measured for); on a hardware adapter egui_wgpu paints the app directly, as
+//! in the browser and in the tests. `QUADSIM_EGUI_PAINTER=mesh` or `=egui_wgpu` forces either.
 
 use std::time::Duration;
 
@@ -15,7 +16,8 @@ use eframe::egui_wgpu;
 
 use crate::render::{EguiMeshPainter, NestedPaint, painted_by_mesh_painter_id};
 
-/// Environment variable that selects the native painter: `mesh` (default) or `egui_wgpu`.
+/// Environment variable that selects the native painter: `mesh` or `egui_wgpu` (default: `mesh`
+/// on a CPU adapter, `egui_wgpu` on a hardware one).
 pub const PAINTER_ENV: &str = "QUADSIM_EGUI_PAINTER";
 
 /// Storage key of the inner context's egui memory.
@@ -27,17 +29,24 @@ pub struct NestedUi {
 }
 
 impl NestedUi {
-    /// Installs the painter in eframe's render state and creates the inner context (dark theme),
-    /// unless `QUADSIM_EGUI_PAINTER=egui_wgpu` asks for egui_wgpu's painter (then `None`).
+    /// Installs the painter in eframe's render state and creates the inner context (dark theme) on
+    /// a CPU adapter or when `QUADSIM_EGUI_PAINTER=mesh` asks for it; `None` (egui_wgpu's painter)
+    /// otherwise.
     pub fn install(
         render_state: &egui_wgpu::RenderState,
         storage: Option<&dyn eframe::Storage>,
     ) -> Option<Self> {
+        let cpu = render_state.adapter.get_info().device_type == eframe::wgpu::DeviceType::Cpu;
         match std::env::var(PAINTER_ENV).ok().as_deref().map(str::trim) {
             Some("egui_wgpu") => return None,
-            Some("mesh") | Some("") | None => {}
+            Some("mesh") => {}
+            Some("") | None if cpu => {}
+            Some("") | None => return None,
             Some(other) => {
-                eprintln!("quadsim: {PAINTER_ENV}={other} ignored (expected mesh or egui_wgpu)")
+                eprintln!("quadsim: {PAINTER_ENV}={other} ignored (expected mesh or egui_wgpu)");
+                if !cpu {
+                    return None;
+                }
             }
         }
         let painter = EguiMeshPainter::new(&render_state.device, render_state.target_format);

@@ -129,6 +129,11 @@ pub struct LearnArgs {
     /// `learned-weights.json`.
     #[arg(long)]
     pub weights_out: Option<PathBuf>,
+    /// Run the scenario once per probing seed (`1-32`, `3,5,8` or `7`), in parallel on every core,
+    /// and print per seed when W_c1 entered (and stayed in) the 1 % band of the paper's printed
+    /// weights and its final largest relative error; writes no weights.
+    #[arg(long, conflicts_with = "weights_out")]
+    pub seeds: Option<String>,
 }
 
 /// `quadsim compare`.
@@ -403,6 +408,9 @@ fn run(common: &CommonArgs) -> Result<(), CliError> {
 
 fn learn(args: &LearnArgs) -> Result<(), CliError> {
     let scenario = load(&args.common, "paper-learning")?;
+    if let Some(spec) = &args.seeds {
+        return learn_seeds(&scenario, spec);
+    }
     let sim = simulate(&scenario, args.common.quiet, "learn")?;
     write_outputs(&sim, &args.common)?;
     let path = args
@@ -443,6 +451,177 @@ fn learn(args: &LearnArgs) -> Result<(), CliError> {
         println!("weights written to {}", path.display());
     }
     Ok(())
+}
+
+/// Parses a seed list: `a-b` (inclusive), comma-separated items, or one seed.
+fn parse_seeds(spec: &str) -> Result<Vec<u64>, CliError> {
+    let bad = || CliError::input(format!("--seeds: \"{spec}\" is not a seed list such as 1-32 or 3,5,8"));
+    let mut out = Vec::new();
+    for item in spec.split(',').map(str::trim) {
+        match item.split_once('-') {
+            Some((a, b)) => {
+                let (a, b): (u64, u64) = (
+                    a.trim().parse().map_err(|_| bad())?,
+                    b.trim().parse().map_err(|_| bad())?,
+                );
+                if b < a || b - a >= 10_000 {
+                    return Err(bad());
+                }
+                out.extend(a..=b);
+            }
+            None => out.push(item.parse().map_err(|_| bad())?),
+        }
+    }
+    if out.is_empty() {
+        return Err(bad());
+    }
+    Ok(out)
+}
+
+/// The outcome of one seed of `quadsim learn --seeds`.
+struct SeedOutcome {
+    seed: u64,
+    /// The metrics, or why the run stopped.
+    result: Result<Metrics, String>,
+}
+
+/// Runs `scenario` once per probing seed over all cores (each run is independent and deterministic,
+/// so the results do not depend on the thread count) and prints the W_c1 convergence per seed.
+fn learn_seeds(scenario: &Scenario, spec: &str) -> Result<(), CliError> {
+    let seeds = parse_seeds(spec)?;
+    let threads = std::thread::available_parallelism()
+        .map_or(1, |n| n.get())
+        .min(seeds.len());
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let mut outcomes: Vec<SeedOutcome> = std::thread::scope(|scope| {
+        let workers: Vec<_> = (0..threads)
+            .map(|_| {
+                scope.spawn(|| {
+                    let mut mine = Vec::new();
+                    loop {
+                        let k = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                        let Some(&seed) = seeds.get(k) else {
+                            break mine;
+                        };
+                        let mut s = scenario.clone();
+                        s.controller.probing.seed = Some(seed);
+                        let result = Simulation::new(&s)
+                            .map_err(|e| e.to_string())
+                            .and_then(|mut sim| {
+                                sim.run_to_end(|_| {}).map_err(|e| e.to_string())?;
+                                Ok(sim.metrics())
+                            });
+                        mine.push(SeedOutcome { seed, result });
+                    }
+                })
+            })
+            .collect();
+        workers
+            .into_iter()
+            .flat_map(|w| w.join().unwrap_or_default())
+            .collect()
+    });
+    outcomes.sort_by_key(|o| o.seed);
+    if outcomes.len() != seeds.len() {
+        return Err(CliError::input("--seeds: a worker thread failed"));
+    }
+    let riccati_w_c2 = quadsim::control::adp::attitude_riccati_weights(
+        &scenario.vehicle,
+        &scenario.controller.attitude_critic,
+    );
+    println!(
+        "{}: {} probing seeds, {:.0} s each",
+        scenario.name,
+        seeds.len(),
+        scenario.run.duration
+    );
+    println!("  seed  W_c1 in 1 % band from  final max rel. error  W_c2 quadratic vs Riccati");
+    let mut entries = Vec::new();
+    let (mut never, mut worst_final, mut worst_w_c2) = (0usize, 0.0f64, 0.0f64);
+    for o in &outcomes {
+        match &o.result {
+            Ok(m) => {
+                let entry = match m.w_c1_within_1pct_since {
+                    Some(t) => {
+                        entries.push(t);
+                        format!("{t:>8.1} s")
+                    }
+                    None => {
+                        never += 1;
+                        "   never".to_string()
+                    }
+                };
+                worst_final = worst_final.max(m.w_c1_max_rel_error_paper);
+                let w2 = riccati_w_c2
+                    .map(|r| quadratic_deviation(&m.final_w_c2, &r))
+                    .unwrap_or(f64::NAN);
+                worst_w_c2 = worst_w_c2.max(w2);
+                println!(
+                    "  {:>4}  {entry:>21}  {:>17.3} %  {:>21.2} %",
+                    o.seed,
+                    100.0 * m.w_c1_max_rel_error_paper,
+                    100.0 * w2
+                );
+            }
+            Err(e) => {
+                never += 1;
+                worst_final = f64::INFINITY;
+                println!("  {:>4}  stopped: {e}", o.seed);
+            }
+        }
+    }
+    entries.sort_by(f64::total_cmp);
+    // The median over all seeds, a seed that never entered counting as later than any entry.
+    let n = outcomes.len();
+    let at = |k: usize| entries.get(k).copied().unwrap_or(f64::INFINITY);
+    let median = Some(if n % 2 == 1 {
+        at(n / 2)
+    } else {
+        0.5 * (at(n / 2 - 1) + at(n / 2))
+    });
+    let fmt_t = |t: Option<f64>| match t {
+        Some(t) if t.is_finite() => format!("{t:.1} s"),
+        _ => "never".to_string(),
+    };
+    println!(
+        "summary: {} of {} seeds in the 1 % band at the end; entry median {}, worst {}; worst final \
+         error {:.3} %; worst W_c2 quadratic deviation from Riccati {:.2} %",
+        outcomes.len() - never,
+        outcomes.len(),
+        fmt_t(median),
+        fmt_t(if never > 0 { None } else { entries.last().copied() }),
+        100.0 * worst_final,
+        100.0 * worst_w_c2
+    );
+    Ok(())
+}
+
+/// Largest deviation of the 21 quadratic attitude weights from the Riccati ones, relative to the
+/// Riccati weight where it is non-zero and to the geometric mean of the two squares' weights
+/// (the scale of a cross term) where the Riccati weight is zero.
+fn quadratic_deviation(w: &[f64], riccati: &[f64; 33]) -> f64 {
+    use quadsim::control::basis::ATTITUDE_BASIS;
+    let square_weight = |i: u8| {
+        ATTITUDE_BASIS
+            .iter()
+            .zip(riccati)
+            .find(|(m, _)| m.a == 2 && m.b == 0 && m.i == i)
+            .map_or(f64::NAN, |(_, r)| *r)
+    };
+    ATTITUDE_BASIS
+        .iter()
+        .zip(riccati)
+        .zip(w)
+        .filter(|((m, _), _)| m.a + m.b == 2)
+        .map(|((m, r), w)| {
+            let scale = if *r != 0.0 {
+                r.abs()
+            } else {
+                (square_weight(m.i) * square_weight(m.j)).abs().sqrt()
+            };
+            (w - r).abs() / scale
+        })
+        .fold(0.0, f64::max)
 }
 
 fn fmt_list(v: &[f64]) -> String {

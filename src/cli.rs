@@ -455,7 +455,11 @@ fn learn(args: &LearnArgs) -> Result<(), CliError> {
 
 /// Parses a seed list: `a-b` (inclusive), comma-separated items, or one seed.
 fn parse_seeds(spec: &str) -> Result<Vec<u64>, CliError> {
-    let bad = || CliError::input(format!("--seeds: \"{spec}\" is not a seed list such as 1-32 or 3,5,8"));
+    let bad = || {
+        CliError::input(format!(
+            "--seeds: \"{spec}\" is not a seed list such as 1-32 or 3,5,8"
+        ))
+    };
     let mut out = Vec::new();
     for item in spec.split(',').map(str::trim) {
         match item.split_once('-') {
@@ -505,12 +509,13 @@ fn learn_seeds(scenario: &Scenario, spec: &str) -> Result<(), CliError> {
                         };
                         let mut s = scenario.clone();
                         s.controller.probing.seed = Some(seed);
-                        let result = Simulation::new(&s)
-                            .map_err(|e| e.to_string())
-                            .and_then(|mut sim| {
-                                sim.run_to_end(|_| {}).map_err(|e| e.to_string())?;
-                                Ok(sim.metrics())
-                            });
+                        let result =
+                            Simulation::new(&s)
+                                .map_err(|e| e.to_string())
+                                .and_then(|mut sim| {
+                                    sim.run_to_end(|_| {}).map_err(|e| e.to_string())?;
+                                    Ok(sim.metrics())
+                                });
                         mine.push(SeedOutcome { seed, result });
                     }
                 })
@@ -589,7 +594,11 @@ fn learn_seeds(scenario: &Scenario, spec: &str) -> Result<(), CliError> {
         outcomes.len() - never,
         outcomes.len(),
         fmt_t(median),
-        fmt_t(if never > 0 { None } else { entries.last().copied() }),
+        fmt_t(if never > 0 {
+            None
+        } else {
+            entries.last().copied()
+        }),
         100.0 * worst_final,
         100.0 * worst_w_c2
     );

@@ -195,11 +195,11 @@ impl Default for AdpConfig {
             position_critic: CriticConfig {
                 q: [7.0, 7.0, 10.0, 9.0, 9.0, 6.0],
                 r: [1.0; 3],
-                alpha_1: 20.0,
+                alpha_1: 5.0,
                 alpha_2: 0.01,
                 initial_weights: WeightInit::Uniform(3.0),
                 learn: true,
-                weight_floor: Some(0.1),
+                weight_floor: None,
             },
             attitude_critic: CriticConfig {
                 q: [1.0, 1.0, 1.0, 0.5, 0.5, 0.5],

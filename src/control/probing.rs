@@ -1,9 +1,25 @@
 //! The probing signal that keeps the learning persistently exciting (Remark 5).
 //!
-//! Each of the six input channels (three force, three torque) receives a sum of sinusoids with
-//! amplitudes drawn in `[A/2, A]`, frequencies drawn one in each of `n` log-spaced bands of
-//! `[w_min, w_max]` (stratified, so that every channel has a slow and a fast component), uniform phases,
-//! all from a seeded generator, under an optional exponential decay `exp(-t / decay_time)`.
+//! Each of the six input channels (three force, three torque) receives a sum of `n` sinusoids under an
+//! onset ramp and an optional exponential decay `exp(-t / decay_time)`.
+//!
+//! The paper only asks for a probing signal that keeps the learning persistently exciting. The design
+//! rule used here (the default, [`FrequencyLayout::Interleaved`]) is tied to the loop it excites:
+//! - **Frequencies** lie in `[w_min, w_max]` around the position loop's bandwidth (about 1.2 rad/s at
+//!   the Riccati weights of the paper's Q_1, R_1): below it the sinusoids move the vehicle (the position
+//!   error follows them), far above it the position loop filters them out (the error falls as
+//!   `1 / (m w^2)`) and they excite nothing the critic can learn from. The `3 n` force frequencies of a
+//!   log-spaced grid over `[w_min, w_max]` are dealt round-robin to x, y, z (the same for the torques), so
+//!   each channel has slow and fast components and no two channels share a frequency (the cross-axis
+//!   products average out). The grid is fixed: the seed only draws the phases, so no seed can be
+//!   unlucky in its frequencies.
+//! - **Amplitudes** are equal (the configured A) on every sinusoid of every channel, so every channel
+//!   is excited by the same force.
+//! - **Onset**: the amplitude rises as `sin^2(pi t / (2 T_ramp))` over `ramp_time`, so the probing does
+//!   not add to the large initial tracking error while the weights are still far from admissible ones.
+//!
+//! [`FrequencyLayout::Stratified`] is the former design: frequencies drawn one in each of `n`
+//! log-spaced bands of `[w_min, w_max]` and amplitudes in `[A/2, A]`, all from the seed.
 
 use std::cell::RefCell;
 
@@ -25,31 +41,55 @@ pub struct ProbingConfig {
     pub torque_amplitude: f64,
     /// Sinusoids per channel (1..=8).
     pub sinusoids: usize,
-    /// Lowest frequency, rad/s.
+    /// Lowest frequency of the force sinusoids, rad/s.
     pub min_frequency: f64,
-    /// Highest frequency, rad/s.
+    /// Highest frequency of the force sinusoids, rad/s.
     pub max_frequency: f64,
+    /// Lowest frequency of the torque sinusoids, rad/s; absent: `min_frequency`.
+    pub torque_min_frequency: Option<f64>,
+    /// Highest frequency of the torque sinusoids, rad/s; absent: `max_frequency`.
+    pub torque_max_frequency: Option<f64>,
     /// Time constant of the exponential decay, s; 0 for none.
     pub decay_time: f64,
     /// Probing stops after this time, s; 0 for never.
     pub duration: f64,
-    /// Seed of the generator that draws amplitudes, frequencies and phases; absent: the scenario's
-    /// `seed`.
+    /// Seed of the generator that draws the phases (and, stratified, amplitudes and frequencies);
+    /// absent: the scenario's `seed`.
     pub seed: Option<u64>,
+    /// How the frequencies (and amplitudes) are laid out.
+    pub frequencies: FrequencyLayout,
+    /// Duration of the onset ramp `sin^2(pi t / (2 ramp_time))`, s; 0 for none.
+    pub ramp_time: f64,
+}
+
+/// How the probing sinusoids are laid out over channels and frequencies.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum FrequencyLayout {
+    /// One fixed log-spaced grid of `3 n` frequencies over `[min_frequency, max_frequency]`, dealt
+    /// round-robin to the three channels of a kind (force or torque); equal amplitudes; random phases.
+    #[default]
+    Interleaved,
+    /// Frequencies drawn one in each of `n` log-spaced bands, amplitudes drawn in `[A/2, A]`.
+    Stratified,
 }
 
 impl Default for ProbingConfig {
     fn default() -> Self {
         Self {
             enabled: true,
-            force_amplitude: 1.0,
+            force_amplitude: 1.2,
             torque_amplitude: 0.05,
             sinusoids: 4,
-            min_frequency: 0.3,
-            max_frequency: 10.0,
+            min_frequency: 0.19,
+            max_frequency: 1.9,
+            torque_min_frequency: Some(0.9),
+            torque_max_frequency: Some(9.0),
             decay_time: 0.0,
             duration: 0.0,
             seed: None,
+            frequencies: FrequencyLayout::Interleaved,
+            ramp_time: 40.0,
         }
     }
 }
@@ -112,6 +152,7 @@ pub struct ProbingSignal {
     count: usize,
     decay_time: f64,
     duration: f64,
+    ramp_time: f64,
     /// Flattened, channel-major: sinusoid `k` of channel `c` at `c * count + k`.
     amplitude: [f64; 6 * MAX_SINUSOIDS],
     omega: [f64; 6 * MAX_SINUSOIDS],
@@ -129,6 +170,7 @@ impl PartialEq for ProbingSignal {
             && self.count == other.count
             && self.decay_time == other.decay_time
             && self.duration == other.duration
+            && self.ramp_time == other.ramp_time
     }
 }
 
@@ -138,22 +180,39 @@ impl ProbingSignal {
         let mut rng = SplitMix64(cfg.seed.unwrap_or(scenario_seed));
         let count = cfg.sinusoids.min(MAX_SINUSOIDS);
         let mut channels = [[Sinusoid::default(); MAX_SINUSOIDS]; 6];
-        let (lo, hi) = (
-            cfg.min_frequency.max(1e-6).dln(),
-            cfg.max_frequency.max(1e-6).dln(),
+        let band = |min: f64, max: f64| (min.max(1e-6).dln(), max.max(1e-6).dln());
+        let force_band = band(cfg.min_frequency, cfg.max_frequency);
+        let torque_band = band(
+            cfg.torque_min_frequency.unwrap_or(cfg.min_frequency),
+            cfg.torque_max_frequency.unwrap_or(cfg.max_frequency),
         );
         for (c, channel) in channels.iter_mut().enumerate() {
-            let amp = if c < 3 {
-                cfg.force_amplitude
+            let (amp, (lo, hi)) = if c < 3 {
+                (cfg.force_amplitude, force_band)
             } else {
-                cfg.torque_amplitude
+                (cfg.torque_amplitude, torque_band)
             };
             for (k, s) in channel.iter_mut().take(count).enumerate() {
-                s.amplitude = amp * (0.5 + 0.5 * rng.next_f64());
-                // Stratified: the k-th sinusoid lies in the k-th of `count` log-spaced bands, so every
-                // channel excites both slow and fast motion.
-                let u = (k as f64 + rng.next_f64()) / count as f64;
-                s.omega = (lo + (hi - lo) * u).dexp();
+                match cfg.frequencies {
+                    FrequencyLayout::Interleaved => {
+                        s.amplitude = amp;
+                        // Grid point c % 3 + 3 k of 3 count log-spaced points.
+                        let points = 3 * count;
+                        let u = if points > 1 {
+                            (c % 3 + 3 * k) as f64 / (points - 1) as f64
+                        } else {
+                            0.0
+                        };
+                        s.omega = (lo + (hi - lo) * u).dexp();
+                    }
+                    FrequencyLayout::Stratified => {
+                        s.amplitude = amp * (0.5 + 0.5 * rng.next_f64());
+                        // The k-th sinusoid lies in the k-th of `count` log-spaced bands, so every
+                        // channel excites both slow and fast motion.
+                        let u = (k as f64 + rng.next_f64()) / count as f64;
+                        s.omega = (lo + (hi - lo) * u).dexp();
+                    }
+                }
                 s.phase = std::f64::consts::TAU * rng.next_f64();
             }
         }
@@ -177,6 +236,7 @@ impl ProbingSignal {
             count,
             decay_time: cfg.decay_time,
             duration: cfg.duration,
+            ramp_time: cfg.ramp_time,
             amplitude,
             omega,
             step_cos,
@@ -201,11 +261,7 @@ impl ProbingSignal {
         if !self.active(t) {
             return out;
         }
-        let envelope = if self.decay_time > 0.0 {
-            (-t / self.decay_time).dexp()
-        } else {
-            1.0
-        };
+        let envelope = self.envelope(t);
         let block = (t / BLOCK).floor();
         // Blocks index times up to about 2^53 ms: beyond that (or for non-finite t) evaluate directly.
         if !self.blocks_exact || !block.is_finite() || block.abs() >= 1e15 {
@@ -240,6 +296,22 @@ impl ProbingSignal {
                     .sum::<f64>();
         }
         out
+    }
+
+    /// The onset ramp times the decay at `t`.
+    fn envelope(&self, t: f64) -> f64 {
+        let decay = if self.decay_time > 0.0 {
+            (-t / self.decay_time).dexp()
+        } else {
+            1.0
+        };
+        let ramp = if self.ramp_time > 0.0 && t < self.ramp_time {
+            let s = (0.5 * std::f64::consts::PI * t.max(0.0) / self.ramp_time).dsin();
+            s * s
+        } else {
+            1.0
+        };
+        ramp * decay
     }
 
     /// The direct formula `envelope * sum a sin(omega t + phase)`.

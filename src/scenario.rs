@@ -633,8 +633,18 @@ impl Scenario {
                 1e4,
                 false,
             );
+            if let Some(e_ref) = &critic.error_reference {
+                c.all_positive(&format!("controller.{name}.error_reference"), e_ref, 1e3);
+            }
             match &critic.initial_weights {
                 WeightInit::Riccati => {}
+                WeightInit::RiccatiTimes(k) => c.range(
+                    &format!("controller.{name}.initial_weights.riccati_times"),
+                    *k,
+                    -1e3,
+                    1e3,
+                    false,
+                ),
                 WeightInit::Uniform(w) => c.range(
                     &format!("controller.{name}.initial_weights"),
                     *w,

@@ -247,6 +247,9 @@ fn critic_ui(f: &Fields<'_>, ui: &mut egui::Ui, name: &str, c: &mut CriticConfig
             WeightInit::Values(v) => {
                 ui.weak(format!("{} explicit values", v.len()));
             }
+            WeightInit::RiccatiTimes(k) => {
+                ui.weak(format!("{k} x Riccati"));
+            }
             WeightInit::Riccati => {}
         }
     });

@@ -15,7 +15,7 @@ use super::basis::{
     ATTITUDE_BASIS, AttitudeBasis, POSITION_BASIS, PositionBasis, weights_of_quadratic_form,
 };
 use super::command_filter::CommandFilter;
-use super::critic::CriticSettings;
+use super::critic::{CriticSettings, regressor_scales};
 use super::observer::DisturbanceObserver;
 use super::probing::{ProbingConfig, ProbingSignal};
 use super::riccati::error_riccati;
@@ -54,6 +54,9 @@ pub enum WeightInit {
     Uniform(f64),
     /// Explicit weights, one per basis term.
     Values(Vec<f64>),
+    /// The Riccati weights times this factor (`{ riccati_times = 0.5 }`): a start a known distance
+    /// from the linearised optimum, for learning studies.
+    RiccatiTimes(f64),
 }
 
 impl Serialize for WeightInit {
@@ -62,6 +65,12 @@ impl Serialize for WeightInit {
             WeightInit::Riccati => s.serialize_str("riccati"),
             WeightInit::Uniform(v) => s.serialize_f64(*v),
             WeightInit::Values(v) => v.serialize(s),
+            WeightInit::RiccatiTimes(k) => {
+                use serde::ser::SerializeMap;
+                let mut m = s.serialize_map(Some(1))?;
+                m.serialize_entry("riccati_times", k)?;
+                m.end()
+            }
         }
     }
 }
@@ -75,10 +84,11 @@ impl<'de> Deserialize<'de> for WeightInit {
             Num(f64),
             Int(i64),
             List(Vec<f64>),
+            Scaled { riccati_times: f64 },
         }
         match Raw::deserialize(d).map_err(|_| {
             serde::de::Error::custom(
-                "expected \"riccati\", a number (every weight) or a list of weights",
+                "expected \"riccati\", { riccati_times = factor }, a number (every weight) or a list of weights",
             )
         })? {
             Raw::Str(s) if s == "riccati" => Ok(WeightInit::Riccati),
@@ -88,6 +98,7 @@ impl<'de> Deserialize<'de> for WeightInit {
             Raw::Num(v) => Ok(WeightInit::Uniform(v)),
             Raw::Int(v) => Ok(WeightInit::Uniform(v as f64)),
             Raw::List(v) => Ok(WeightInit::Values(v)),
+            Raw::Scaled { riccati_times } => Ok(WeightInit::RiccatiTimes(riccati_times)),
         }
     }
 }
@@ -113,6 +124,12 @@ pub struct CriticConfig {
     /// admissible during the early transient; not in the paper). Absent: no projection.
     #[serde(default)]
     pub weight_floor: Option<f64>,
+    /// Typical magnitude of each error component (the units of the error: m, m/s or rad, rad/s):
+    /// the update law runs on the basis of the error divided by this, a per-term learning rate (see
+    /// `critic::regressor_scales`; not in the paper). Weights stay in the paper's monomials.
+    /// Absent: the paper's law.
+    #[serde(default)]
+    pub error_reference: Option<[f64; 6]>,
 }
 
 fn yes() -> bool {
@@ -200,6 +217,7 @@ impl Default for AdpConfig {
                 initial_weights: WeightInit::Uniform(3.0),
                 learn: true,
                 weight_floor: None,
+                error_reference: None,
             },
             attitude_critic: CriticConfig {
                 q: [1.0, 1.0, 1.0, 0.5, 0.5, 0.5],
@@ -209,6 +227,7 @@ impl Default for AdpConfig {
                 initial_weights: WeightInit::Riccati,
                 learn: true,
                 weight_floor: None,
+                error_reference: None,
             },
             alpha_3: 0.01,
             learning: true,
@@ -287,6 +306,10 @@ pub enum AdpError {
     },
 }
 
+fn squares<const N: usize>(d: [f64; N]) -> [f64; N] {
+    d.map(|x| x * x)
+}
+
 fn initial_weights<const N: usize>(
     init: &WeightInit,
     riccati: Option<[f64; N]>,
@@ -296,6 +319,13 @@ fn initial_weights<const N: usize>(
         WeightInit::Riccati => riccati.ok_or_else(|| AdpError::NoRiccati {
             field: field.to_string(),
         }),
+        WeightInit::RiccatiTimes(k) => {
+            riccati
+                .map(|w| w.map(|x| k * x))
+                .ok_or_else(|| AdpError::NoRiccati {
+                    field: field.to_string(),
+                })
+        }
         WeightInit::Uniform(v) => Ok([*v; N]),
         WeightInit::Values(v) => {
             if v.len() != N {
@@ -403,6 +433,10 @@ impl AdpController {
                 alpha_2: cfg.position_critic.alpha_2,
                 alpha_3: cfg.alpha_3,
                 weight_floor: cfg.position_critic.weight_floor,
+                term_rate: squares(regressor_scales(
+                    &POSITION_BASIS,
+                    cfg.position_critic.error_reference.as_ref(),
+                )),
             },
             attitude_critic: CriticSettings {
                 basis: ATTITUDE_BASIS,
@@ -413,6 +447,10 @@ impl AdpController {
                 alpha_2: cfg.attitude_critic.alpha_2,
                 alpha_3: cfg.alpha_3,
                 weight_floor: cfg.attitude_critic.weight_floor,
+                term_rate: squares(regressor_scales(
+                    &ATTITUDE_BASIS,
+                    cfg.attitude_critic.error_reference.as_ref(),
+                )),
             },
             position_observer: DisturbanceObserver {
                 gain: Vector3::repeat(cfg.observers.position_gain),

@@ -25,6 +25,42 @@ pub struct CriticSettings<const N: usize> {
     pub alpha_3: f64,
     /// Projection floor: a weight at or below it may not decrease further (None: no projection).
     pub weight_floor: Option<f64>,
+    /// Per-term learning-rate scale `d_k^2` of the rate-scaled basis (see
+    /// [`regressor_scales`]); all 1 for the paper's law.
+    pub term_rate: [f64; N],
+}
+
+/// The scales `d_k = s_i^a s_j^b` of the basis terms `e_i^a e_j^b` when the error components are
+/// scaled as `e_i -> s_i e_i = e_i / e_ref,i` (not in the paper).
+///
+/// The critic `V = W^T phi(e)` written over the scaled error is `V = W~^T phi(S e)` with
+/// `W_k = d_k W~_k`. The paper's law (eq. 45) applied to `W~` is, in the paper's monomials,
+/// `W_k' = d_k^2 (paper's right-hand side, with sigma^T sigma -> sum_k d_k^2 sigma_k^2 in the
+/// normalisation)`: a per-term learning rate. Scaling each error by its typical magnitude brings
+/// the regressor to `|sigma~| ~ 1`, where the normalisation `(1 + sigma~^T sigma~)^2` works as
+/// designed, and balances terms whose regressors differ by orders of magnitude (the attitude critic's
+/// angle² and rate² terms). The weights, the value function, the feedback and the HJB residual stay
+/// in the paper's monomials.
+pub fn regressor_scales<const N: usize>(
+    basis: &[Monomial; N],
+    error_reference: Option<&[f64; 6]>,
+) -> [f64; N] {
+    let mut d = [1.0; N];
+    let Some(e_ref) = error_reference else {
+        return d;
+    };
+    // Only the quadratic terms are rescaled: the higher-order terms keep the paper's rate, so they
+    // cannot soak up the quadratic part along the near-collinear pairs (e_i^2, e_i^4) of small errors.
+    for (m, dk) in basis
+        .iter()
+        .zip(d.iter_mut())
+        .filter(|(m, _)| m.a + m.b == 2)
+    {
+        let s_i = 1.0 / e_ref[m.i as usize];
+        let s_j = 1.0 / e_ref[m.j as usize];
+        *dk = s_i.powi(m.a as i32) * if m.b == 0 { 1.0 } else { s_j.powi(m.b as i32) };
+    }
+    d
 }
 
 /// What a critic computes at one instant.
@@ -81,7 +117,9 @@ impl<const N: usize> CriticSettings<N> {
     /// Evaluates the critic at error `e` with drift `f_e` of the nominal error system (eq. 27), and
     /// writes the weight derivative of eq. 45 (76, 90) into `w_dot` when `learn` is set:
     ///
-    /// `W_dot = -alpha_1 sigma / (sigma^T sigma + 1)^2 e_c + alpha_2 / 2 Pi nabla phi_c Xi nabla J`,
+    /// `W_dot = -alpha_1 sigma / (sigma^T sigma + 1)^2 e_c + alpha_2 / 2 Pi nabla phi_c Xi nabla J`
+    /// (with [`CriticSettings::term_rate`] not all 1, each term's rate is scaled by `d_k^2` and
+    /// `sigma^T sigma` becomes `sum d_k^2 sigma_k^2`: see [`regressor_scales`]),
     /// with `sigma = nabla phi_c (f_e + g U_E)`, `e_c = e^T Q e + W^T sigma + U_E^T R U_E` (which equals
     /// eq. 43), `J = 1/2 e^T e` so `nabla J = e`, and Pi = 0 iff
     /// `nabla J^T (f_e + g U_E) + alpha_3 nabla J^T g g^T nabla J < 0`.
@@ -170,9 +208,10 @@ impl<const N: usize> CriticSettings<N> {
         let sigma = basis.gradient_times(&grads, &e_dot);
         let mut w_sigma = 0.0;
         let mut sigma_sq = 0.0;
-        for (s, wk) in sigma.iter().zip(w) {
+        // |d sigma|^2 = sum d_k^2 sigma_k^2 (d_k = 1 for the paper's law).
+        for ((s, wk), r) in sigma.iter().zip(w).zip(&self.term_rate) {
             w_sigma += wk * s;
-            sigma_sq += s * s;
+            sigma_sq += r * s * s;
         }
         let hjb_residual = state_cost + w_sigma + input_cost;
 
@@ -186,12 +225,23 @@ impl<const N: usize> CriticSettings<N> {
             if pi {
                 let stab = 0.5 * self.alpha_2;
                 let phi_xi = basis.gradient_times(&grads, &xi_grad_j);
-                for (((s, p), wk), d) in sigma.iter().zip(&phi_xi).zip(w).zip(w_dot.iter_mut()) {
-                    *d = project(-gain * s + stab * p, *wk);
+                for ((((s, p), wk), r), d) in sigma
+                    .iter()
+                    .zip(&phi_xi)
+                    .zip(w)
+                    .zip(&self.term_rate)
+                    .zip(w_dot.iter_mut())
+                {
+                    *d = project(r * (-gain * s + stab * p), *wk);
                 }
             } else {
-                for ((s, wk), d) in sigma.iter().zip(w).zip(w_dot.iter_mut()) {
-                    *d = project(-gain * s, *wk);
+                for (((s, wk), r), d) in sigma
+                    .iter()
+                    .zip(w)
+                    .zip(&self.term_rate)
+                    .zip(w_dot.iter_mut())
+                {
+                    *d = project(r * (-gain * s), *wk);
                 }
             }
         } else {

@@ -11,7 +11,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 
 use quadsim::export::{metrics_json, write_csv};
 use quadsim::scenario::{DEFAULT_SCENARIO, Scenario};
-use quadsim::sim::{Metrics, PAPER_W_C1, SimError, Simulation};
+use quadsim::sim::{Metrics, PAPER_W_C1, PAPER_W_C2, SimError, Simulation};
 
 /// Exit code for invalid input.
 pub const EXIT_INPUT: u8 = 1;
@@ -443,6 +443,27 @@ fn learn(args: &LearnArgs) -> Result<(), CliError> {
             None => println!("  W_c1 did not stay within 1 % of the paper's"),
         }
         println!("  W_c2 first 12: {}", fmt_list(&m.final_w_c2[..12]));
+        println!("  W_c2 paper   : {}", fmt_list(&PAPER_W_C2[..12]));
+        let riccati_w_c2 = quadsim::control::adp::attitude_riccati_weights(
+            &scenario.vehicle,
+            &scenario.controller.attitude_critic,
+        );
+        if let Some(r) = &riccati_w_c2 {
+            println!("  W_c2 Riccati : {}", fmt_list(&r[..12]));
+            println!(
+                "  W_c2 quadratic terms: largest deviation {:.2} % from Riccati",
+                100.0 * quadratic_deviation(&m.final_w_c2, r)
+            );
+        }
+        let rel_paper: Vec<String> = m.final_w_c2[..12]
+            .iter()
+            .zip(&PAPER_W_C2[..12])
+            .map(|(w, p)| format!("{:+.1}", 100.0 * (w - p) / p))
+            .collect();
+        println!(
+            "  W_c2 first 12 minus the paper's, % of the paper's: [{}]",
+            rel_paper.join(", ")
+        );
         println!(
             "  W_c2 moved at most {:.2e} from its initial weights ({:.2} % on the first 12)",
             m.w_c2_max_abs_change,

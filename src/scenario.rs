@@ -721,18 +721,18 @@ impl Scenario {
         );
         c.range("controller.probing.duration", p.duration, 0.0, 1e6, false);
         c.range("controller.probing.ramp_time", p.ramp_time, 0.0, 1e6, false);
-        if let Some(w) = p.torque_min_frequency {
-            c.positive("controller.probing.torque_min_frequency", w, 1e3);
-        }
-        if let Some(w) = p.torque_max_frequency {
-            c.range(
-                "controller.probing.torque_max_frequency",
-                w,
-                p.torque_min_frequency.unwrap_or(p.min_frequency).max(0.0),
-                1e3,
-                false,
-            );
-        }
+        c.positive(
+            "controller.probing.torque_min_frequency",
+            p.torque_min_frequency,
+            1e3,
+        );
+        c.range(
+            "controller.probing.torque_max_frequency",
+            p.torque_max_frequency,
+            p.torque_min_frequency.max(0.0),
+            1e3,
+            false,
+        );
 
         c.range("integrator.dt", self.integrator.dt, 1e-6, 0.02, false);
         if let Some(rate) = self.integrator.controller_rate {

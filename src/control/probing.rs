@@ -45,10 +45,10 @@ pub struct ProbingConfig {
     pub min_frequency: f64,
     /// Highest frequency of the force sinusoids, rad/s.
     pub max_frequency: f64,
-    /// Lowest frequency of the torque sinusoids, rad/s; absent: `min_frequency`.
-    pub torque_min_frequency: Option<f64>,
-    /// Highest frequency of the torque sinusoids, rad/s; absent: `max_frequency`.
-    pub torque_max_frequency: Option<f64>,
+    /// Lowest frequency of the torque sinusoids, rad/s.
+    pub torque_min_frequency: f64,
+    /// Highest frequency of the torque sinusoids, rad/s.
+    pub torque_max_frequency: f64,
     /// Time constant of the exponential decay, s; 0 for none.
     pub decay_time: f64,
     /// Probing stops after this time, s; 0 for never.
@@ -83,8 +83,8 @@ impl Default for ProbingConfig {
             sinusoids: 4,
             min_frequency: 0.19,
             max_frequency: 1.9,
-            torque_min_frequency: Some(0.9),
-            torque_max_frequency: Some(9.0),
+            torque_min_frequency: 0.9,
+            torque_max_frequency: 9.0,
             decay_time: 0.0,
             duration: 0.0,
             seed: None,
@@ -182,10 +182,7 @@ impl ProbingSignal {
         let mut channels = [[Sinusoid::default(); MAX_SINUSOIDS]; 6];
         let band = |min: f64, max: f64| (min.max(1e-6).dln(), max.max(1e-6).dln());
         let force_band = band(cfg.min_frequency, cfg.max_frequency);
-        let torque_band = band(
-            cfg.torque_min_frequency.unwrap_or(cfg.min_frequency),
-            cfg.torque_max_frequency.unwrap_or(cfg.max_frequency),
-        );
+        let torque_band = band(cfg.torque_min_frequency, cfg.torque_max_frequency);
         for (c, channel) in channels.iter_mut().enumerate() {
             let (amp, (lo, hi)) = if c < 3 {
                 (cfg.force_amplitude, force_band)
@@ -364,6 +361,7 @@ mod tests {
         let cfg = ProbingConfig {
             sinusoids: 4,
             max_frequency,
+            torque_max_frequency: max_frequency,
             ..ProbingConfig::default()
         };
         ProbingSignal::new(&cfg, 7)
@@ -385,7 +383,7 @@ mod tests {
         ]);
         for t in times {
             let fast = p.at(t);
-            let direct = p.at_direct(t, 1.0);
+            let direct = p.at_direct(t, p.envelope(t));
             for (a, b) in fast.iter().zip(&direct) {
                 worst = worst.max((a - b).abs());
             }
@@ -412,11 +410,44 @@ mod tests {
     }
 
     #[test]
+    fn interleaved_grid_gives_every_channel_distinct_frequencies_across_the_band() {
+        let cfg = ProbingConfig::default();
+        let p = ProbingSignal::new(&cfg, 3);
+        for (kind, band) in [
+            (0..3, (cfg.min_frequency, cfg.max_frequency)),
+            (3..6, (cfg.torque_min_frequency, cfg.torque_max_frequency)),
+        ] {
+            let mut all: Vec<f64> = Vec::new();
+            for c in kind {
+                let w: Vec<f64> = p.channels[c][..p.count].iter().map(|s| s.omega).collect();
+                // Each channel spans most of the band.
+                assert!(
+                    w[0] < band.0 * 2.0 && w[p.count - 1] > band.1 / 2.0,
+                    "{w:?}"
+                );
+                all.extend(w);
+            }
+            all.sort_by(f64::total_cmp);
+            assert!((all[0] - band.0).abs() < 1e-12 && (all[all.len() - 1] - band.1).abs() < 1e-9);
+            assert!(all.windows(2).all(|p| p[1] > p[0] * 1.05), "{all:?}");
+        }
+        assert!(
+            p.channels[0][..p.count]
+                .iter()
+                .all(|s| s.amplitude == cfg.force_amplitude)
+        );
+        // The onset ramp: nothing at t = 0, half way at half the ramp, full after it.
+        assert_eq!(p.envelope(0.0), 0.0);
+        assert!((p.envelope(0.5 * cfg.ramp_time) - 0.5).abs() < 1e-12);
+        assert_eq!(p.envelope(cfg.ramp_time), 1.0);
+    }
+
+    #[test]
     fn fast_sinusoids_fall_back_to_the_direct_formula() {
         let p = signal(500.0);
         assert!(!p.blocks_exact);
         for t in [0.0, 0.0123, 7.5] {
-            assert_eq!(p.at(t), p.at_direct(t, 1.0));
+            assert_eq!(p.at(t), p.at_direct(t, p.envelope(t)));
         }
     }
 }

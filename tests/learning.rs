@@ -378,3 +378,15 @@ fn attitude_critic_learns_the_riccati_weights_from_half_and_twice_them() {
         "the paper's law was expected not to learn W_c2 in 600 s"
     );
 }
+
+#[test]
+fn the_attitude_learning_scenario_round_trips_through_toml() {
+    let s = Scenario::load("assets/scenarios/attitude-learning.toml").expect("scenario");
+    assert_eq!(
+        s.controller.attitude_critic.initial_weights,
+        quadsim::control::adp::WeightInit::RiccatiTimes(0.5)
+    );
+    let text = s.to_toml_string().expect("serialises");
+    let back = Scenario::from_toml_str(&text, "round trip").expect("parses back");
+    assert_eq!(back.controller, s.controller);
+}

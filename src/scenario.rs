@@ -444,6 +444,10 @@ pub const EMBEDDED_ASSETS: &[(&str, &str)] = &[
         include_str!("../assets/scenarios/figure-eight.toml"),
     ),
     (
+        "scenarios/attitude-learning.toml",
+        include_str!("../assets/scenarios/attitude-learning.toml"),
+    ),
+    (
         "scenarios/pd-baseline.toml",
         include_str!("../assets/scenarios/pd-baseline.toml"),
     ),

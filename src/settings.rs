@@ -154,6 +154,9 @@ pub trait Visitor {
     fn numbers(&mut self, s: &Setting, v: &mut [f64]);
     /// A real number that may be absent; `when_on` is the value a user switching it on starts from.
     fn optional_number(&mut self, s: &Setting, v: &mut Option<f64>, when_on: f64);
+    /// An optional fixed-length list of real numbers (`len` entries when present); `None` when
+    /// absent.
+    fn optional_numbers(&mut self, s: &Setting, v: &mut Option<Vec<f64>>, len: usize);
     /// A whole number (a seed, a count).
     fn integer(&mut self, s: &Setting, v: &mut u64);
     /// An optional whole number.
@@ -238,6 +241,19 @@ impl Visitor for Validator {
             self.check(join(&self.path, s.key), &s.range, *x);
         }
     }
+    fn optional_numbers(&mut self, s: &Setting, v: &mut Option<Vec<f64>>, len: usize) {
+        if let Some(x) = v {
+            if x.len() != len {
+                let field = join(&self.path, s.key);
+                self.fail(
+                    field,
+                    format!("{} entries", x.len()),
+                    format!("must have exactly {len} entries"),
+                );
+            }
+            self.numbers(s, x);
+        }
+    }
     fn integer(&mut self, s: &Setting, v: &mut u64) {
         if !s.range.contains(*v as f64) {
             self.fail(join(&self.path, s.key), *v, s.range.reason());
@@ -258,6 +274,9 @@ impl Visitor for Validator {
         let field = join(&self.path, s.key);
         match v {
             WeightInit::Riccati => {}
+            WeightInit::RiccatiTimes(k) => {
+                self.check(format!("{field}.riccati_times"), &Range::symmetric(1e3), *k)
+            }
             WeightInit::Uniform(w) => self.check(field, &s.range, *w),
             WeightInit::Values(w) => {
                 if w.len() != n {
@@ -432,6 +451,31 @@ impl Visitor for PathAccess<'_> {
             }),
         });
     }
+    fn optional_numbers(&mut self, s: &Setting, v: &mut Option<Vec<f64>>, len: usize) {
+        if let Some(x) = v
+            && self.indexed(s.key, x.len()).is_some()
+        {
+            self.numbers(s, x);
+            return;
+        }
+        if !self.here(s.key) {
+            return;
+        }
+        self.found = Some(match &self.write {
+            None => Ok(v.clone().map_or(Value::None, Value::Numbers)),
+            Some(Value::None) => {
+                *v = None;
+                Ok(Value::None)
+            }
+            Some(Value::Numbers(new)) if new.len() == len => {
+                *v = Some(new.clone());
+                Ok(Value::Numbers(new.clone()))
+            }
+            Some(other) => Err(format!(
+                "expected none or a list of {len} numbers, found {other}"
+            )),
+        });
+    }
     fn integer(&mut self, s: &Setting, v: &mut u64) {
         if !self.here(s.key) {
             return;
@@ -555,6 +599,7 @@ impl Visitor for PathAccess<'_> {
         self.found = Some(match &self.write {
             None => Ok(match v {
                 WeightInit::Riccati => Value::Text("riccati".into()),
+                WeightInit::RiccatiTimes(k) => Value::Text(format!("riccati_times = {k}")),
                 WeightInit::Uniform(w) => Value::Number(*w),
                 WeightInit::Values(w) => Value::Numbers(w.clone()),
             }),
@@ -675,6 +720,9 @@ impl Visitor for Lister {
     fn optional_number(&mut self, s: &Setting, v: &mut Option<f64>, _: f64) {
         self.push(s, v.map_or(Value::None, Value::Number));
     }
+    fn optional_numbers(&mut self, s: &Setting, v: &mut Option<Vec<f64>>, _len: usize) {
+        self.push(s, v.clone().map_or(Value::None, Value::Numbers));
+    }
     fn integer(&mut self, s: &Setting, v: &mut u64) {
         self.push(s, Value::Number(*v as f64));
     }
@@ -705,6 +753,7 @@ impl Visitor for Lister {
     fn weight_init(&mut self, s: &Setting, v: &mut WeightInit, _n: usize) {
         let value = match v {
             WeightInit::Riccati => Value::Text("riccati".into()),
+            WeightInit::RiccatiTimes(k) => Value::Text(format!("riccati_times = {k}")),
             WeightInit::Uniform(w) => Value::Number(*w),
             WeightInit::Values(w) => Value::Numbers(w.clone()),
         };

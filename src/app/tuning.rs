@@ -154,6 +154,26 @@ impl Visitor for TuningVisitor<'_> {
             r
         });
     }
+    fn optional_numbers(&mut self, s: &Setting, v: &mut Option<Vec<f64>>, len: usize) {
+        self.row(s, |ui, l| {
+            let mut on = v.is_some();
+            let mut r = ui.checkbox(&mut on, "").labelled_by(l);
+            if r.changed() {
+                *v = on.then(|| vec![1.0; len]);
+            }
+            match v {
+                Some(x) => {
+                    for e in x.iter_mut() {
+                        r = r.union(drag(ui, e, l));
+                    }
+                }
+                None => {
+                    ui.weak("off");
+                }
+            }
+            r
+        });
+    }
     fn integer(&mut self, s: &Setting, v: &mut u64) {
         self.row(s, |ui, l| ui.add(egui::DragValue::new(v)).labelled_by(l));
     }
@@ -235,6 +255,7 @@ impl Visitor for TuningVisitor<'_> {
                 WeightInit::Values(w) => {
                     ui.weak(format!("{} explicit values", w.len()));
                 }
+                WeightInit::RiccatiTimes(k) => r = r.union(drag(ui, k, l)),
                 WeightInit::Riccati => {}
             }
             r

@@ -15,7 +15,7 @@ use super::basis::{
     ATTITUDE_BASIS, AttitudeBasis, POSITION_BASIS, PositionBasis, weights_of_quadratic_form,
 };
 use super::command_filter::{CommandFilter, CommandFilterConfig};
-use super::critic::CriticSettings;
+use super::critic::{CriticSettings, regressor_scales};
 use super::observer::{DisturbanceObserver, ObserverConfig};
 use super::probing::{ProbingConfig, ProbingSignal};
 use super::riccati::error_riccati;
@@ -58,6 +58,9 @@ pub enum WeightInit {
     Uniform(f64),
     /// Explicit weights, one per basis term.
     Values(Vec<f64>),
+    /// The Riccati weights times this factor (`{ riccati_times = 0.5 }`): a start a known distance
+    /// from the linearised optimum, for learning studies.
+    RiccatiTimes(f64),
 }
 
 impl Serialize for WeightInit {
@@ -66,6 +69,12 @@ impl Serialize for WeightInit {
             WeightInit::Riccati => s.serialize_str("riccati"),
             WeightInit::Uniform(v) => s.serialize_f64(*v),
             WeightInit::Values(v) => v.serialize(s),
+            WeightInit::RiccatiTimes(k) => {
+                use serde::ser::SerializeMap;
+                let mut m = s.serialize_map(Some(1))?;
+                m.serialize_entry("riccati_times", k)?;
+                m.end()
+            }
         }
     }
 }
@@ -79,10 +88,11 @@ impl<'de> Deserialize<'de> for WeightInit {
             Num(f64),
             Int(i64),
             List(Vec<f64>),
+            Scaled { riccati_times: f64 },
         }
         match Raw::deserialize(d).map_err(|_| {
             serde::de::Error::custom(
-                "expected \"riccati\", a number (every weight) or a list of weights",
+                "expected \"riccati\", { riccati_times = factor }, a number (every weight) or a list of weights",
             )
         })? {
             Raw::Str(s) if s == "riccati" => Ok(WeightInit::Riccati),
@@ -92,6 +102,7 @@ impl<'de> Deserialize<'de> for WeightInit {
             Raw::Num(v) => Ok(WeightInit::Uniform(v)),
             Raw::Int(v) => Ok(WeightInit::Uniform(v as f64)),
             Raw::List(v) => Ok(WeightInit::Values(v)),
+            Raw::Scaled { riccati_times } => Ok(WeightInit::RiccatiTimes(riccati_times)),
         }
     }
 }
@@ -117,6 +128,12 @@ pub struct CriticConfig {
     /// admissible during the early transient; not in the paper). Absent: no projection.
     #[serde(default)]
     pub weight_floor: Option<f64>,
+    /// Typical magnitude of each error component (the units of the error: m, m/s or rad, rad/s):
+    /// the update law runs on the basis of the error divided by this, a per-term learning rate (see
+    /// `critic::regressor_scales`; not in the paper). Weights stay in the paper's monomials.
+    /// Absent: the paper's law.
+    #[serde(default)]
+    pub error_reference: Option<[f64; 6]>,
 }
 
 fn yes() -> bool {
@@ -155,11 +172,12 @@ impl Default for AdpConfig {
             position_critic: CriticConfig {
                 q: [7.0, 7.0, 10.0, 9.0, 9.0, 6.0],
                 r: [1.0; 3],
-                alpha_1: 20.0,
+                alpha_1: 5.0,
                 alpha_2: 0.01,
                 initial_weights: WeightInit::Uniform(3.0),
                 learn: true,
-                weight_floor: Some(0.1),
+                weight_floor: None,
+                error_reference: None,
             },
             attitude_critic: CriticConfig {
                 q: [1.0, 1.0, 1.0, 0.5, 0.5, 0.5],
@@ -169,6 +187,7 @@ impl Default for AdpConfig {
                 initial_weights: WeightInit::Riccati,
                 learn: true,
                 weight_floor: None,
+                error_reference: None,
             },
             alpha_3: 0.01,
             learning: true,
@@ -222,6 +241,12 @@ impl CriticConfig {
             "projects the update so no weight falls below this value (not in the paper)",
         )
         .range(Range::symmetric(1e6));
+        const ERROR_REFERENCE: Setting = Setting::new(
+            "error_reference",
+            "error reference",
+            "typical size of each error component: a per-term learning rate on the quadratic terms (not in the paper); absent: the paper's law",
+        )
+        .range(Range::positive(1e3));
         v.numbers(&Q, &mut self.q);
         v.numbers(&R, &mut self.r);
         v.number(&ALPHA_1, &mut self.alpha_1);
@@ -229,6 +254,9 @@ impl CriticConfig {
         v.weight_init(&INITIAL_WEIGHTS, &mut self.initial_weights, n);
         v.flag(&LEARN, &mut self.learn);
         v.optional_number(&WEIGHT_FLOOR, &mut self.weight_floor, 0.1);
+        let mut e_ref = self.error_reference.map(|d| d.to_vec());
+        v.optional_numbers(&ERROR_REFERENCE, &mut e_ref, 6);
+        self.error_reference = e_ref.and_then(|d| <[f64; 6]>::try_from(d).ok());
     }
 }
 
@@ -365,6 +393,10 @@ pub enum AdpError {
     },
 }
 
+fn squares<const N: usize>(d: [f64; N]) -> [f64; N] {
+    d.map(|x| x * x)
+}
+
 fn initial_weights<const N: usize>(
     init: &WeightInit,
     riccati: Option<[f64; N]>,
@@ -374,6 +406,13 @@ fn initial_weights<const N: usize>(
         WeightInit::Riccati => riccati.ok_or_else(|| AdpError::NoRiccati {
             field: field.to_string(),
         }),
+        WeightInit::RiccatiTimes(k) => {
+            riccati
+                .map(|w| w.map(|x| k * x))
+                .ok_or_else(|| AdpError::NoRiccati {
+                    field: field.to_string(),
+                })
+        }
         WeightInit::Uniform(v) => Ok([*v; N]),
         WeightInit::Values(v) => {
             if v.len() != N {
@@ -481,6 +520,10 @@ impl AdpController {
                 alpha_2: cfg.position_critic.alpha_2,
                 alpha_3: cfg.alpha_3,
                 weight_floor: cfg.position_critic.weight_floor,
+                term_rate: squares(regressor_scales(
+                    &POSITION_BASIS,
+                    cfg.position_critic.error_reference.as_ref(),
+                )),
             },
             attitude_critic: CriticSettings {
                 basis: ATTITUDE_BASIS,
@@ -491,6 +534,10 @@ impl AdpController {
                 alpha_2: cfg.attitude_critic.alpha_2,
                 alpha_3: cfg.alpha_3,
                 weight_floor: cfg.attitude_critic.weight_floor,
+                term_rate: squares(regressor_scales(
+                    &ATTITUDE_BASIS,
+                    cfg.attitude_critic.error_reference.as_ref(),
+                )),
             },
             position_observer: DisturbanceObserver {
                 gain: Vector3::repeat(cfg.observers.position_gain),

@@ -1,9 +1,25 @@
 //! The probing signal that keeps the learning persistently exciting (Remark 5).
 //!
-//! Each of the six input channels (three force, three torque) receives a sum of sinusoids with
-//! amplitudes drawn in `[A/2, A]`, frequencies drawn one in each of `n` log-spaced bands of
-//! `[w_min, w_max]` (stratified, so that every channel has a slow and a fast component), uniform phases,
-//! all from a seeded generator, under an optional exponential decay `exp(-t / decay_time)`.
+//! Each of the six input channels (three force, three torque) receives a sum of `n` sinusoids under an
+//! onset ramp and an optional exponential decay `exp(-t / decay_time)`.
+//!
+//! The paper only asks for a probing signal that keeps the learning persistently exciting. The design
+//! rule used here (the default, [`FrequencyLayout::Interleaved`]) is tied to the loop it excites:
+//! - **Frequencies** lie in `[w_min, w_max]` around the position loop's bandwidth (about 1.2 rad/s at
+//!   the Riccati weights of the paper's Q_1, R_1): below it the sinusoids move the vehicle (the position
+//!   error follows them), far above it the position loop filters them out (the error falls as
+//!   `1 / (m w^2)`) and they excite nothing the critic can learn from. The `3 n` force frequencies of a
+//!   log-spaced grid over `[w_min, w_max]` are dealt round-robin to x, y, z (the same for the torques), so
+//!   each channel has slow and fast components and no two channels share a frequency (the cross-axis
+//!   products average out). The grid is fixed: the seed only draws the phases, so no seed can be
+//!   unlucky in its frequencies.
+//! - **Amplitudes** are equal (the configured A) on every sinusoid of every channel, so every channel
+//!   is excited by the same force.
+//! - **Onset**: the amplitude rises as `sin^2(pi t / (2 T_ramp))` over `ramp_time`, so the probing does
+//!   not add to the large initial tracking error while the weights are still far from admissible ones.
+//!
+//! [`FrequencyLayout::Stratified`] is the former design: frequencies drawn one in each of `n`
+//! log-spaced bands of `[w_min, w_max]` and amplitudes in `[A/2, A]`, all from the seed.
 
 use std::cell::RefCell;
 
@@ -27,31 +43,55 @@ pub struct ProbingConfig {
     pub torque_amplitude: f64,
     /// Sinusoids per channel (1..=8).
     pub sinusoids: usize,
-    /// Lowest frequency, rad/s.
+    /// Lowest frequency of the force sinusoids, rad/s.
     pub min_frequency: f64,
-    /// Highest frequency, rad/s.
+    /// Highest frequency of the force sinusoids, rad/s.
     pub max_frequency: f64,
+    /// Lowest frequency of the torque sinusoids, rad/s.
+    pub torque_min_frequency: f64,
+    /// Highest frequency of the torque sinusoids, rad/s.
+    pub torque_max_frequency: f64,
     /// Time constant of the exponential decay, s; 0 for none.
     pub decay_time: f64,
     /// Probing stops after this time, s; 0 for never.
     pub duration: f64,
-    /// Seed of the generator that draws amplitudes, frequencies and phases; absent: the scenario's
-    /// `seed`.
+    /// Seed of the generator that draws the phases (and, stratified, amplitudes and frequencies);
+    /// absent: the scenario's `seed`.
     pub seed: Option<u64>,
+    /// How the frequencies (and amplitudes) are laid out.
+    pub frequencies: FrequencyLayout,
+    /// Duration of the onset ramp `sin^2(pi t / (2 ramp_time))`, s; 0 for none.
+    pub ramp_time: f64,
+}
+
+/// How the probing sinusoids are laid out over channels and frequencies.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum FrequencyLayout {
+    /// One fixed log-spaced grid of `3 n` frequencies over `[min_frequency, max_frequency]`, dealt
+    /// round-robin to the three channels of a kind (force or torque); equal amplitudes; random phases.
+    #[default]
+    Interleaved,
+    /// Frequencies drawn one in each of `n` log-spaced bands, amplitudes drawn in `[A/2, A]`.
+    Stratified,
 }
 
 impl Default for ProbingConfig {
     fn default() -> Self {
         Self {
             enabled: true,
-            force_amplitude: 1.0,
+            force_amplitude: 1.2,
             torque_amplitude: 0.05,
             sinusoids: 4,
-            min_frequency: 0.3,
-            max_frequency: 10.0,
+            min_frequency: 0.19,
+            max_frequency: 1.9,
+            torque_min_frequency: 0.9,
+            torque_max_frequency: 9.0,
             decay_time: 0.0,
             duration: 0.0,
             seed: None,
+            frequencies: FrequencyLayout::Interleaved,
+            ramp_time: 40.0,
         }
     }
 }
@@ -125,6 +165,56 @@ impl Describe for ProbingConfig {
         if self.min_frequency.is_finite() {
             v.constraint(&MAX_FREQUENCY, None, self.max_frequency, above_min);
         }
+        const TORQUE_MIN_FREQUENCY: Setting = Setting::new(
+            "torque_min_frequency",
+            "torque min frequency",
+            "lowest torque probing frequency",
+        )
+        .unit("rad/s")
+        .range(Range::positive(1e3));
+        const TORQUE_MAX_FREQUENCY: Setting = Setting::new(
+            "torque_max_frequency",
+            "torque max frequency",
+            "highest torque probing frequency (at least torque_min_frequency)",
+        )
+        .unit("rad/s")
+        .range(Range::closed(0.0, 1e3));
+        const FREQUENCIES: Setting = Setting::new(
+            "frequencies",
+            "frequency layout",
+            "interleaved: a fixed log grid dealt to the channels; stratified: one random draw per band (the former design)",
+        );
+        const RAMP_TIME: Setting = Setting::new(
+            "ramp_time",
+            "onset ramp",
+            "the probing rises as sin²(pi t / 2T) over this time; 0 for none",
+        )
+        .unit("s")
+        .range(Range::closed(0.0, 1e6));
+        v.number(&TORQUE_MIN_FREQUENCY, &mut self.torque_min_frequency);
+        v.number(&TORQUE_MAX_FREQUENCY, &mut self.torque_max_frequency);
+        if self.torque_min_frequency.is_finite() {
+            let above_min = Range::closed(self.torque_min_frequency.max(0.0), 1e3);
+            v.constraint(
+                &TORQUE_MAX_FREQUENCY,
+                None,
+                self.torque_max_frequency,
+                above_min,
+            );
+        }
+        let layouts = ["interleaved", "stratified"];
+        let current = match self.frequencies {
+            FrequencyLayout::Interleaved => layouts[0],
+            FrequencyLayout::Stratified => layouts[1],
+        };
+        if let Some(kind) = v.choice(&FREQUENCIES, current, &layouts) {
+            self.frequencies = if kind == layouts[1] {
+                FrequencyLayout::Stratified
+            } else {
+                FrequencyLayout::Interleaved
+            };
+        }
+        v.number(&RAMP_TIME, &mut self.ramp_time);
         v.number(&DECAY_TIME, &mut self.decay_time);
         v.number(&DURATION, &mut self.duration);
         v.optional_integer(&SEED, &mut self.seed);
@@ -189,6 +279,7 @@ pub struct ProbingSignal {
     count: usize,
     decay_time: f64,
     duration: f64,
+    ramp_time: f64,
     /// Flattened, channel-major: sinusoid `k` of channel `c` at `c * count + k`.
     amplitude: [f64; 6 * MAX_SINUSOIDS],
     omega: [f64; 6 * MAX_SINUSOIDS],
@@ -206,6 +297,7 @@ impl PartialEq for ProbingSignal {
             && self.count == other.count
             && self.decay_time == other.decay_time
             && self.duration == other.duration
+            && self.ramp_time == other.ramp_time
     }
 }
 
@@ -215,22 +307,36 @@ impl ProbingSignal {
         let mut rng = SplitMix64(cfg.seed.unwrap_or(scenario_seed));
         let count = cfg.sinusoids.min(MAX_SINUSOIDS);
         let mut channels = [[Sinusoid::default(); MAX_SINUSOIDS]; 6];
-        let (lo, hi) = (
-            cfg.min_frequency.max(1e-6).dln(),
-            cfg.max_frequency.max(1e-6).dln(),
-        );
+        let band = |min: f64, max: f64| (min.max(1e-6).dln(), max.max(1e-6).dln());
+        let force_band = band(cfg.min_frequency, cfg.max_frequency);
+        let torque_band = band(cfg.torque_min_frequency, cfg.torque_max_frequency);
         for (c, channel) in channels.iter_mut().enumerate() {
-            let amp = if c < 3 {
-                cfg.force_amplitude
+            let (amp, (lo, hi)) = if c < 3 {
+                (cfg.force_amplitude, force_band)
             } else {
-                cfg.torque_amplitude
+                (cfg.torque_amplitude, torque_band)
             };
             for (k, s) in channel.iter_mut().take(count).enumerate() {
-                s.amplitude = amp * (0.5 + 0.5 * rng.next_f64());
-                // Stratified: the k-th sinusoid lies in the k-th of `count` log-spaced bands, so every
-                // channel excites both slow and fast motion.
-                let u = (k as f64 + rng.next_f64()) / count as f64;
-                s.omega = (lo + (hi - lo) * u).dexp();
+                match cfg.frequencies {
+                    FrequencyLayout::Interleaved => {
+                        s.amplitude = amp;
+                        // Grid point c % 3 + 3 k of 3 count log-spaced points.
+                        let points = 3 * count;
+                        let u = if points > 1 {
+                            (c % 3 + 3 * k) as f64 / (points - 1) as f64
+                        } else {
+                            0.0
+                        };
+                        s.omega = (lo + (hi - lo) * u).dexp();
+                    }
+                    FrequencyLayout::Stratified => {
+                        s.amplitude = amp * (0.5 + 0.5 * rng.next_f64());
+                        // The k-th sinusoid lies in the k-th of `count` log-spaced bands, so every
+                        // channel excites both slow and fast motion.
+                        let u = (k as f64 + rng.next_f64()) / count as f64;
+                        s.omega = (lo + (hi - lo) * u).dexp();
+                    }
+                }
                 s.phase = std::f64::consts::TAU * rng.next_f64();
             }
         }
@@ -254,6 +360,7 @@ impl ProbingSignal {
             count,
             decay_time: cfg.decay_time,
             duration: cfg.duration,
+            ramp_time: cfg.ramp_time,
             amplitude,
             omega,
             step_cos,
@@ -278,11 +385,7 @@ impl ProbingSignal {
         if !self.active(t) {
             return out;
         }
-        let envelope = if self.decay_time > 0.0 {
-            (-t / self.decay_time).dexp()
-        } else {
-            1.0
-        };
+        let envelope = self.envelope(t);
         let block = (t / BLOCK).floor();
         // Blocks index times up to about 2^53 ms: beyond that (or for non-finite t) evaluate directly.
         if !self.blocks_exact || !block.is_finite() || block.abs() >= 1e15 {
@@ -317,6 +420,22 @@ impl ProbingSignal {
                     .sum::<f64>();
         }
         out
+    }
+
+    /// The onset ramp times the decay at `t`.
+    fn envelope(&self, t: f64) -> f64 {
+        let decay = if self.decay_time > 0.0 {
+            (-t / self.decay_time).dexp()
+        } else {
+            1.0
+        };
+        let ramp = if self.ramp_time > 0.0 && t < self.ramp_time {
+            let s = (0.5 * std::f64::consts::PI * t.max(0.0) / self.ramp_time).dsin();
+            s * s
+        } else {
+            1.0
+        };
+        ramp * decay
     }
 
     /// The direct formula `envelope * sum a sin(omega t + phase)`.
@@ -369,6 +488,7 @@ mod tests {
         let cfg = ProbingConfig {
             sinusoids: 4,
             max_frequency,
+            torque_max_frequency: max_frequency,
             ..ProbingConfig::default()
         };
         ProbingSignal::new(&cfg, 7)
@@ -390,7 +510,7 @@ mod tests {
         ]);
         for t in times {
             let fast = p.at(t);
-            let direct = p.at_direct(t, 1.0);
+            let direct = p.at_direct(t, p.envelope(t));
             for (a, b) in fast.iter().zip(&direct) {
                 worst = worst.max((a - b).abs());
             }
@@ -417,11 +537,44 @@ mod tests {
     }
 
     #[test]
+    fn interleaved_grid_gives_every_channel_distinct_frequencies_across_the_band() {
+        let cfg = ProbingConfig::default();
+        let p = ProbingSignal::new(&cfg, 3);
+        for (kind, band) in [
+            (0..3, (cfg.min_frequency, cfg.max_frequency)),
+            (3..6, (cfg.torque_min_frequency, cfg.torque_max_frequency)),
+        ] {
+            let mut all: Vec<f64> = Vec::new();
+            for c in kind {
+                let w: Vec<f64> = p.channels[c][..p.count].iter().map(|s| s.omega).collect();
+                // Each channel spans most of the band.
+                assert!(
+                    w[0] < band.0 * 2.0 && w[p.count - 1] > band.1 / 2.0,
+                    "{w:?}"
+                );
+                all.extend(w);
+            }
+            all.sort_by(f64::total_cmp);
+            assert!((all[0] - band.0).abs() < 1e-12 && (all[all.len() - 1] - band.1).abs() < 1e-9);
+            assert!(all.windows(2).all(|p| p[1] > p[0] * 1.05), "{all:?}");
+        }
+        assert!(
+            p.channels[0][..p.count]
+                .iter()
+                .all(|s| s.amplitude == cfg.force_amplitude)
+        );
+        // The onset ramp: nothing at t = 0, half way at half the ramp, full after it.
+        assert_eq!(p.envelope(0.0), 0.0);
+        assert!((p.envelope(0.5 * cfg.ramp_time) - 0.5).abs() < 1e-12);
+        assert_eq!(p.envelope(cfg.ramp_time), 1.0);
+    }
+
+    #[test]
     fn fast_sinusoids_fall_back_to_the_direct_formula() {
         let p = signal(500.0);
         assert!(!p.blocks_exact);
         for t in [0.0, 0.0123, 7.5] {
-            assert_eq!(p.at(t), p.at_direct(t, 1.0));
+            assert_eq!(p.at(t), p.at_direct(t, p.envelope(t)));
         }
     }
 }

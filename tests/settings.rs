@@ -106,6 +106,11 @@ fn every_numeric_setting_is_refused_outside_its_range_with_its_path() {
                 Err(ScenarioError::Invalid { reason, .. }) if reason.contains("whole number") => {
                     continue;
                 }
+                // An absent optional list: write a whole list instead.
+                Err(ScenarioError::Invalid { reason, .. }) if reason.contains("a list of 6") => {
+                    settings::set(&mut s, &e.path, Value::Numbers(vec![outside(&r); 6]))
+                        .expect("a list of 6 is accepted");
+                }
                 Err(other) => panic!("{}: {other}", e.path),
             }
             let errors = s.validation_errors();

@@ -73,9 +73,11 @@ pub fn plot_points_for_width(width_px: f32) -> usize {
 const ERROR_COLOR: Color32 = Color32::from_rgb(255, 110, 100);
 
 impl PlotGroups {
-    fn rows(&self) -> Vec<[PlotFn; 2]> {
+    /// The plot rows to draw; the critic weights only when the run has critics (`critics`: a
+    /// controller without them publishes no weights).
+    fn rows(&self, critics: bool) -> Vec<[PlotFn; 2]> {
         let mut rows: Vec<[PlotFn; 2]> = Vec::new();
-        if self.weights {
+        if self.weights && critics {
             rows.push([
                 plots::position_critic_weights_plot_ui,
                 plots::attitude_critic_weights_plot_ui,
@@ -176,7 +178,7 @@ impl QuadsimApp {
                 errors: false,
                 pwm_hjb: false,
             }
-            .rows(),
+            .rows(true),
             View::Disturbances => vec![[
                 plots::disturbance_force_plot_ui,
                 plots::disturbance_torque_plot_ui,
@@ -301,7 +303,7 @@ impl QuadsimApp {
                 ui.weak("dashed: comparison run");
             }
         });
-        let rows = self.ui_state.plots.rows();
+        let rows = self.ui_state.plots.rows(self.sim.has_critics());
         let h = ui.available_height();
         self.plot_rows_ui(ui, &rows, h);
     }

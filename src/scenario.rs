@@ -717,10 +717,13 @@ impl Scenario {
             "every scenario (defaults; `name` and `[run] duration` are required)".to_string(),
             all,
         )];
-        let section = |s: &mut Scenario, prefix: &str| {
+        // The settings of the section that holds `kind` (its path without the last key).
+        let section = |s: &mut Scenario, kind: &Setting| {
+            let path = s.path_of(kind).unwrap_or_default();
+            let prefix = path.strip_suffix(kind.key).unwrap_or(&path).to_string();
             settings::entries(s)
                 .into_iter()
-                .filter(|e| e.path.starts_with(prefix))
+                .filter(|e| e.path.starts_with(&prefix))
                 .collect::<Vec<_>>()
         };
         for kind in REFERENCE_KINDS
@@ -731,7 +734,7 @@ impl Scenario {
             s.reference = ReferenceSpec::default_of(kind).unwrap_or_default();
             blocks.push((
                 format!("[reference] kind = \"{kind}\""),
-                section(&mut s, "reference."),
+                section(&mut s, &crate::reference::KIND),
             ));
         }
         for kind in DISTURBANCE_KINDS
@@ -742,7 +745,7 @@ impl Scenario {
             s.disturbance = DisturbanceSpec::default_of(kind).unwrap_or_default();
             blocks.push((
                 format!("[disturbance] kind = \"{kind}\""),
-                section(&mut s, "disturbance."),
+                section(&mut s, &crate::disturbance::KIND),
             ));
         }
         for kind in CONTROLLER_KINDS
@@ -753,7 +756,7 @@ impl Scenario {
             s.controller = ControllerSpec::default_of(kind).unwrap_or_default();
             blocks.push((
                 format!("[controller] kind = \"{kind}\""),
-                section(&mut s, "controller."),
+                section(&mut s, &crate::control::KIND),
             ));
         }
         settings::markdown_table(&blocks)

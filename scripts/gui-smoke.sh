@@ -3,8 +3,8 @@
 # while the simulation plays, save a screenshot of the window, exit, and check the PNG. Then start it
 # paused, press Space in the window (xdotool) and check that the simulation ran: the window's input
 # reaches the app. Both native windows: quadsim's own, presenting through MIT-SHM (the default on a
-# software rasteriser under X11, src/app/x11_window.rs), and eframe's (QUADSIM_PRESENT=swapchain;
-# there the app runs in an inner egui context, src/app/nested.rs).
+# software rasteriser under X11, src/app/window/x11_window.rs), and eframe's (QUADSIM_PRESENT=swapchain;
+# there the app runs in an inner egui context, src/app/window/nested.rs).
 #
 # Needs: apt-get install -y xvfb xauth libxkbcommon-x11-0 libxcursor1 libxi6 libx11-xcb1 \
 #                           mesa-vulkan-drivers libvulkan1 xdotool
@@ -30,7 +30,7 @@ export XDG_DATA_HOME="$(mktemp -d)"
 rm -f "$out"
 
 # Both ways the window presents: on this software rasteriser (lavapipe, no DRI3 in Xvfb) the
-# default is quadsim's own window presenting through MIT-SHM (src/app/x11_window.rs);
+# default is quadsim's own window presenting through MIT-SHM (src/app/window/x11_window.rs);
 # QUADSIM_PRESENT=swapchain is eframe's window (a GPU, Wayland).
 for present in shm swapchain; do
 # Frames for the key-press run: enough to outlast the window's start and the press (a paused

@@ -18,13 +18,9 @@ pub mod ghost;
 pub mod layout;
 #[cfg(not(target_arch = "wasm32"))]
 pub mod native;
-#[cfg(not(target_arch = "wasm32"))]
-pub mod nested;
 pub mod tuning;
-#[cfg(target_os = "linux")]
-pub mod x11_shm;
-#[cfg(target_os = "linux")]
-pub mod x11_window;
+#[cfg(not(target_arch = "wasm32"))]
+pub mod window;
 
 use std::collections::BTreeMap;
 
@@ -206,13 +202,6 @@ pub struct QuadsimApp {
     pub backend: String,
     /// Frames drawn since start.
     pub frame: u64,
-    /// The window's clear colour paints the panels' background (their own fill is made
-    /// transparent): one full-window fill less per frame, which is what a software rasteriser
-    /// pays most for. Set by the native window; the offscreen renders and tests paint panels.
-    pub clear_paints_panels: bool,
-    /// The native window's inner context, painted by [`crate::render::EguiMeshPainter`].
-    #[cfg(not(target_arch = "wasm32"))]
-    pub nested: Option<nested::NestedUi>,
     /// CSS pixels (web) or physical points per egui point: `ctx.zoom_factor()` of the last frame.
     zoom_factor: f32,
     /// Web: the scenario file the user is uploading, until it has been read.
@@ -296,9 +285,6 @@ impl QuadsimApp {
             has_renderer: false,
             backend: String::new(),
             frame: 0,
-            clear_paints_panels: false,
-            #[cfg(not(target_arch = "wasm32"))]
-            nested: None,
             zoom_factor: 1.0,
             #[cfg(target_arch = "wasm32")]
             pending_upload: None,
@@ -673,20 +659,6 @@ impl eframe::App for QuadsimApp {
     fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
         #[cfg(not(target_arch = "wasm32"))]
         let started = web_time::Instant::now();
-        if self.clear_paints_panels {
-            transparent_panels(ui.ctx());
-        }
-        #[cfg(not(target_arch = "wasm32"))]
-        if let Some(nested) = self.nested.take() {
-            if self.clear_paints_panels {
-                transparent_panels(nested.context());
-            }
-            nested.run(ui, |ui| self.frame_ui(ui));
-            self.nested = Some(nested);
-        } else {
-            self.frame_ui(ui);
-        }
-        #[cfg(target_arch = "wasm32")]
         self.frame_ui(ui);
         #[cfg(not(target_arch = "wasm32"))]
         self.auto_exit_tick(ui.ctx(), started.elapsed().as_secs_f64());
@@ -698,9 +670,5 @@ impl eframe::App for QuadsimApp {
         self.ui_state.max_speed = self.controls.max_speed;
         self.ui_state.window = self.controls.window;
         eframe::set_value(storage, eframe::APP_KEY, &self.ui_state);
-        #[cfg(not(target_arch = "wasm32"))]
-        if let Some(nested) = &self.nested {
-            nested.save(storage);
-        }
     }
 }

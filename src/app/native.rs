@@ -300,7 +300,6 @@ const TITLE: &str = "quadsim: robust ADP quadrotor control";
 
 /// What the command line asks of the app at start (`--ghost`, `--at`, `--play`, `--frames`).
 fn configure(app: &mut QuadsimApp, args: &GuiArgs, outcome: &Outcome, presentation: &'static str) {
-    app.clear_paints_panels = true;
     if args.ghost {
         app.set_ghost(Some(GhostKind::ObserversToggled));
     }
@@ -338,10 +337,10 @@ pub fn run_gui(args: &GuiArgs) -> Result<(), GuiError> {
     };
     let outcome: Outcome = Arc::new(Mutex::new(None));
     #[cfg(target_os = "linux")]
-    if let Some((gpu, conn)) = super::x11_window::wanted() {
+    if let Some((gpu, conn)) = super::window::x11_window::wanted() {
         let a = args.clone();
         let out = outcome.clone();
-        super::x11_window::run(gpu, conn, TITLE, args.size.0, move |storage, gpu| {
+        super::window::x11_window::run(gpu, conn, TITLE, args.size.0, move |storage, gpu| {
             let mut app = QuadsimApp::from_storage(storage, scenario);
             app.has_renderer = true;
             app.backend = gpu.adapter.get_info().backend.to_str().to_owned();
@@ -380,11 +379,8 @@ pub fn run_gui(args: &GuiArgs) -> Result<(), GuiError> {
         Box::new(move |cc| {
             cc.egui_ctx.set_theme(egui::Theme::Dark);
             let mut app = QuadsimApp::from_creation_context(cc, scenario);
-            if let Some(rs) = cc.wgpu_render_state.as_ref() {
-                app.nested = super::nested::NestedUi::install(rs, cc.storage);
-            }
             configure(&mut app, &a, &out, "through eframe's Vulkan swapchain");
-            Ok(Box::new(app))
+            Ok(Box::new(super::window::EframeWindow::new(cc, app)))
         }),
     );
     if let Err(e) = result {

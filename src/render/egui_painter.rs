@@ -6,7 +6,7 @@
 //! fills.
 //! This painter draws the same meshes (same vertex format, premultiplied gamma-space blending,
 //! the same texture handling) with a plain shader. The native window uses it through
-//! [`crate::app::nested`]: egui runs the app in an inner context, and one full-window paint callback
+//! [`crate::app::window::nested`]: egui runs the app in an inner context, and one full-window paint callback
 //! of the outer (eframe's) context paints the inner context's meshes with this painter. 3D views
 //! inside come as [`SceneCallback`]s, which it prepares and paints itself.
 

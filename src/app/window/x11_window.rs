@@ -26,8 +26,8 @@ use winit::event_loop::{ActiveEventLoop, ControlFlow, EventLoop};
 use winit::raw_window_handle::{HasWindowHandle, RawWindowHandle};
 use winit::window::{Window, WindowId};
 
-use super::QuadsimApp;
 use super::x11_shm::ShmPresenter;
+use crate::app::QuadsimApp;
 use crate::render::{EguiOffscreen, FrameRows, GpuContext, TextureReadback};
 use x11rb::rust_connection::RustConnection;
 
@@ -257,9 +257,7 @@ impl Runner {
             .or_default()
             .native_pixels_per_point = Some(window.scale_factor() as f32);
         let raw = input.take();
-        if self.app.clear_paints_panels {
-            super::transparent_panels(&ctx);
-        }
+        crate::app::transparent_panels(&ctx);
         let app = &mut self.app;
         let mut output = ctx.run_ui(raw, |ui| {
             let started = Instant::now();
@@ -290,7 +288,7 @@ impl Runner {
         }
         let [width, height] = self.size_px;
         if width > 0 && height > 0 {
-            let clear = super::panel_background(&ctx.global_style().visuals);
+            let clear = crate::app::panel_background(&ctx.global_style().visuals);
             self.painter.set_retained(self.retain, clear);
             let texture = self
                 .painter

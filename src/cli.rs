@@ -398,11 +398,14 @@ fn summary(sim: &Simulation) -> String {
         vec3(m.d_a_estimation_rms, 1e3),
         vec3(m.d_a_rms, 1e3)
     );
-    out += &format!(
-        "  W_c1: max deviation {:.3} % from the paper's, {:.3} % from Riccati\n",
-        100.0 * m.w_c1_max_rel_error_paper,
-        100.0 * m.w_c1_max_rel_error_riccati
-    );
+    // Only a controller with critics has weights to compare.
+    if sim.has_critics() {
+        out += &format!(
+            "  W_c1: max deviation {:.3} % from the paper's, {:.3} % from Riccati\n",
+            100.0 * m.w_c1_max_rel_error_paper,
+            100.0 * m.w_c1_max_rel_error_riccati
+        );
+    }
     out
 }
 

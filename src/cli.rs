@@ -1,8 +1,7 @@
 //! Subcommands of the `quadsim` binary. Every failure becomes one line on stderr and an exit code:
 //! 1 invalid input (scenario, flags, files), 3 no graphics adapter, 4 the simulation diverged.
 
-use std::fs::File;
-use std::io::{BufWriter, IsTerminal, Write};
+use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -314,13 +313,12 @@ fn simulate(scenario: &Scenario, quiet: bool, label: &str) -> Result<Simulation,
     Ok(sim)
 }
 
-fn create(path: &Path) -> Result<BufWriter<File>, CliError> {
-    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir)
-            .map_err(|e| CliError::input(format!("{}: {e}", dir.display())))?;
-    }
-    File::create(path)
-        .map(BufWriter::new)
+/// Writes a file whole or not at all ([`quadsim::atomic_file`]).
+fn write_file(
+    path: &Path,
+    write: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
+) -> Result<(), CliError> {
+    quadsim::atomic_file::write_atomic(path, write)
         .map_err(|e| CliError::input(format!("{}: {e}", path.display())))
 }
 
@@ -331,20 +329,16 @@ fn write_outputs(sim: &Simulation, common: &CommonArgs) -> Result<(), CliError> 
         .clone()
         .or_else(|| s.output.csv.as_deref().map(|p| s.resolve_path(p)));
     if let Some(path) = csv {
-        let mut w = create(&path)?;
-        write_csv(sim.recording(), &mut w)
-            .and_then(|_| w.flush())
-            .map_err(|e| CliError::input(format!("{}: {e}", path.display())))?;
+        write_file(&path, |mut w| write_csv(sim.recording(), &mut w))?;
     }
     let json = common
         .metrics
         .clone()
         .or_else(|| s.output.metrics.as_deref().map(|p| s.resolve_path(p)));
     if let Some(path) = json {
-        let mut w = create(&path)?;
-        w.write_all(metrics_json(&sim.metrics()).as_bytes())
-            .and_then(|_| w.flush())
-            .map_err(|e| CliError::input(format!("{}: {e}", path.display())))?;
+        write_file(&path, |w| {
+            w.write_all(metrics_json(&sim.metrics()).as_bytes())
+        })?;
     }
     Ok(())
 }
@@ -446,10 +440,7 @@ fn learn(args: &LearnArgs) -> Result<(), CliError> {
     })?;
     let text =
         serde_json::to_string_pretty(&weights).map_err(|e| CliError::input(e.to_string()))?;
-    let mut w = create(&path)?;
-    w.write_all(text.as_bytes())
-        .and_then(|_| w.flush())
-        .map_err(|e| CliError::input(format!("{}: {e}", path.display())))?;
+    write_file(&path, |w| w.write_all(text.as_bytes()))?;
     if !args.common.quiet {
         let m = sim.metrics();
         print!("{}", summary(&sim));
@@ -708,9 +699,7 @@ fn compare(common: &CommonArgs) -> Result<(), CliError> {
     write_outputs(&a, common)?;
     if let Some(path) = &common.metrics {
         let json = serde_json::json!({ "with_observers": ma, "without_observers": mb, "without_observers_failure": note });
-        let mut w = create(path)?;
-        w.write_all(json.to_string().as_bytes())
-            .map_err(|e| CliError::input(e.to_string()))?;
+        write_file(path, |w| w.write_all(json.to_string().as_bytes()))?;
     }
     if common.quiet {
         return Ok(());

@@ -335,9 +335,11 @@ pub fn write_figures(
     }
     let index = index_markdown(&written, runs);
     let index_path = out_dir.join("index.md");
-    std::fs::write(&index_path, index).map_err(|e| FiguresError::Io {
-        path: index_path.display().to_string(),
-        message: e.to_string(),
+    crate::atomic_file::write_bytes_atomic(&index_path, index.as_bytes()).map_err(|e| {
+        FiguresError::Io {
+            path: index_path.display().to_string(),
+            message: e.to_string(),
+        }
     })?;
     Ok(written)
 }

@@ -4,6 +4,7 @@
 //! Data flows one way (see `ARCHITECTURE.md`):
 //! scenario -> simulation (model, reference, disturbance, control) -> telemetry -> views.
 
+pub mod atomic_file;
 pub mod control;
 pub mod disturbance;
 pub mod export;

@@ -2,7 +2,6 @@
 //! TOML, export the recording (CSV) and metrics (JSON), load/save critic weights, save a
 //! screenshot of the window. Not built for the web.
 
-use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
 
@@ -17,10 +16,8 @@ use crate::scenario::Scenario;
 pub type ScreenshotResult = Arc<Mutex<Option<Result<PathBuf, String>>>>;
 
 fn write_text(path: &Path, text: &str) -> Result<(), String> {
-    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
-    }
-    std::fs::write(path, text).map_err(|e| format!("{}: {e}", path.display()))
+    crate::atomic_file::write_bytes_atomic(path, text.as_bytes())
+        .map_err(|e| format!("{}: {e}", path.display()))
 }
 
 /// An egui screenshot as an [`RgbaImage`].
@@ -129,8 +126,7 @@ impl QuadsimApp {
         let result = write_csv(self.sim.recording(), &mut buf)
             .map_err(|e| e.to_string())
             .and_then(|_| {
-                std::fs::File::create(&path)
-                    .and_then(|mut f| f.write_all(&buf))
+                crate::atomic_file::write_bytes_atomic(&path, &buf)
                     .map_err(|e| format!("{}: {e}", path.display()))
             });
         match result {

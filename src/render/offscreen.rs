@@ -355,15 +355,17 @@ pub fn write_png(path: impl AsRef<Path>, image: &RgbaImage) -> Result<(), Render
         path: path.display().to_string(),
         reason,
     };
-    let file = std::fs::File::create(path).map_err(|e| err(e.to_string()))?;
-    let mut encoder = png::Encoder::new(std::io::BufWriter::new(file), image.width, image.height);
+    // Encoded in memory first, so a failed encoding never touches the file.
+    let mut bytes = Vec::new();
+    let mut encoder = png::Encoder::new(&mut bytes, image.width, image.height);
     encoder.set_color(png::ColorType::Rgba);
     encoder.set_depth(png::BitDepth::Eight);
     let mut writer = encoder.write_header().map_err(|e| err(e.to_string()))?;
     writer
         .write_image_data(&image.pixels)
         .map_err(|e| err(e.to_string()))?;
-    writer.finish().map_err(|e| err(e.to_string()))
+    writer.finish().map_err(|e| err(e.to_string()))?;
+    crate::atomic_file::write_bytes_atomic(path, &bytes).map_err(|e| err(e.to_string()))
 }
 
 /// Reads an 8-bit RGB or RGBA PNG (used by golden-image tests).

@@ -133,16 +133,12 @@ impl eframe::Storage for RonStorage {
             return;
         }
         self.dirty = false;
-        let written = self
-            .path
-            .parent()
-            .map_or(Ok(()), std::fs::create_dir_all)
+        let written = ron::ser::to_string_pretty(&self.kv, ron::ser::PrettyConfig::default())
             .map_err(|e| e.to_string())
-            .and_then(|()| {
-                ron::ser::to_string_pretty(&self.kv, ron::ser::PrettyConfig::default())
+            .and_then(|text| {
+                crate::atomic_file::write_bytes_atomic(&self.path, text.as_bytes())
                     .map_err(|e| e.to_string())
-            })
-            .and_then(|text| std::fs::write(&self.path, text).map_err(|e| e.to_string()));
+            });
         if let Err(e) = written {
             eprintln!(
                 "quadsim: could not save the UI state to {}: {e}",

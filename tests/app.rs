@@ -497,3 +497,15 @@ fn every_described_setting_is_in_the_tuning_panel() {
         }
     }
 }
+
+/// Steady-window metrics read "–" until the run reaches the steady window, then show numbers.
+#[test]
+fn steady_metrics_are_undefined_before_the_steady_window() {
+    let mut h = app("paper-tracking");
+    h.run_steps(3);
+    // Three steady rows in the metrics table and the status bar's steady RMS.
+    assert_eq!(h.query_all_by_label("–").count(), 4);
+    h.state_mut().run_to(21.0);
+    h.run_steps(3);
+    assert_eq!(h.query_all_by_label("–").count(), 0);
+}

@@ -72,6 +72,19 @@ pub fn plot_points_for_width(width_px: f32) -> usize {
 
 const ERROR_COLOR: Color32 = Color32::from_rgb(255, 110, 100);
 
+/// Whether the steady-window metrics are defined yet: the run has reached the window's start.
+fn steady_defined(m: &Metrics) -> bool {
+    m.duration > m.steady_window_start
+}
+
+/// A metric that has no value yet: "–", with why on hover.
+fn undefined_ui(ui: &mut egui::Ui, m: &Metrics) {
+    ui.monospace("–").on_hover_text(format!(
+        "not defined yet: the steady window starts at t = {:.1} s",
+        m.steady_window_start
+    ));
+}
+
 impl PlotGroups {
     /// The plot rows to draw; the critic weights only when the run has critics (`critics`: a
     /// controller without them publishes no weights).
@@ -323,22 +336,42 @@ impl QuadsimApp {
             }
         });
         let e_now = self.sim.latest().position_error_norm();
-        type Row = (&'static str, fn(&Metrics) -> String);
+        // (label, value, whether it is a steady-window metric: undefined before the window starts)
+        type Row = (&'static str, fn(&Metrics) -> String, bool);
         let rows: [Row; 6] = [
-            ("steady RMS e [mm]", |m| mm3(m.position_rms_steady)),
-            ("steady max |e| [mm]", |m| mm3(m.position_max_abs_steady)),
-            ("RMS e, all t [mm]", |m| mm3(m.position_rms)),
-            ("steady yaw RMS [deg]", |m| {
-                format!("{:.3}", m.yaw_rms_steady.to_degrees())
-            }),
-            ("d_p est. RMS err [N]", |m| {
-                let v = m.d_p_estimation_rms;
-                format!("{:.2}, {:.2}, {:.2}", v[0], v[1], v[2])
-            }),
-            ("PWM saturated [%]", |m| {
-                format!("{:.2}", 100.0 * m.saturated_fraction)
-            }),
+            ("steady RMS e [mm]", |m| mm3(m.position_rms_steady), true),
+            (
+                "steady max |e| [mm]",
+                |m| mm3(m.position_max_abs_steady),
+                true,
+            ),
+            ("RMS e, all t [mm]", |m| mm3(m.position_rms), false),
+            (
+                "steady yaw RMS [deg]",
+                |m| format!("{:.3}", m.yaw_rms_steady.to_degrees()),
+                true,
+            ),
+            (
+                "d_p est. RMS err [N]",
+                |m| {
+                    let v = m.d_p_estimation_rms;
+                    format!("{:.2}, {:.2}, {:.2}", v[0], v[1], v[2])
+                },
+                false,
+            ),
+            (
+                "PWM saturated [%]",
+                |m| format!("{:.2}", 100.0 * m.saturated_fraction),
+                false,
+            ),
         ];
+        let cell = |ui: &mut egui::Ui, m: &Metrics, f: fn(&Metrics) -> String, steady: bool| {
+            if steady && !steady_defined(m) {
+                undefined_ui(ui, m);
+            } else {
+                ui.monospace(f(m));
+            }
+        };
         egui::Grid::new("metrics")
             .striped(true)
             .num_columns(3)
@@ -358,11 +391,11 @@ impl QuadsimApp {
                     ));
                 }
                 ui.end_row();
-                for (name, f) in rows {
+                for (name, f, steady) in rows {
                     ui.label(name);
-                    ui.monospace(f(&m));
+                    cell(ui, &m, f, steady);
                     if let Some((_, gm, _)) = &g {
-                        ui.monospace(f(gm));
+                        cell(ui, gm, f, steady);
                     }
                     ui.end_row();
                 }
@@ -398,10 +431,14 @@ impl QuadsimApp {
             ui.separator();
             let m = self.sim.metrics();
             ui.monospace(format!(
-                "|e₁| {:.2} mm · steady RMS {} mm",
+                "|e₁| {:.2} mm · steady RMS",
                 1e3 * self.sim.latest().position_error_norm(),
-                mm3(m.position_rms_steady)
             ));
+            if steady_defined(&m) {
+                ui.monospace(format!("{} mm", mm3(m.position_rms_steady)));
+            } else {
+                undefined_ui(ui, &m);
+            }
             ui.separator();
             ui.label(format!("phase: {}", self.learning_phase()));
             ui.separator();

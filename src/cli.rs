@@ -146,6 +146,11 @@ pub struct LearnArgs {
 pub struct CompareArgs {
     #[command(flatten)]
     pub common: CommonArgs,
+    /// Fly each of these controller kinds (comma-separated: adp, pd, se3) on the same scenario,
+    /// seed and environment, instead of the observers on/off comparison. A kind that is the
+    /// scenario's own keeps its settings; the others fly with their defaults.
+    #[arg(long, value_delimiter = ',')]
+    pub controllers: Option<Vec<String>>,
 }
 
 /// `quadsim figures`.
@@ -180,7 +185,10 @@ pub fn dispatch(cli: Cli) -> Result<(), CliError> {
         Command::Screenshot(a) => quadsim::app::native::screenshot(&a).map_err(gui_error),
         Command::Run(a) => run(&a.common),
         Command::Learn(a) => learn(&a),
-        Command::Compare(a) => compare(&a.common),
+        Command::Compare(a) => match &a.controllers {
+            Some(kinds) => compare_controllers(&a.common, kinds),
+            None => compare(&a.common),
+        },
         Command::Bench(a) => bench(&a),
         #[cfg(feature = "gui")]
         Command::Figures(a) => figures(&a),
@@ -756,6 +764,73 @@ fn compare(common: &CommonArgs) -> Result<(), CliError> {
     );
     if let Some(n) = note {
         println!("without observers: {n}");
+    }
+    Ok(())
+}
+
+/// `quadsim compare --controllers a,b,...`: one run per controller kind, one table.
+fn compare_controllers(common: &CommonArgs, kinds: &[String]) -> Result<(), CliError> {
+    use quadsim::control::{CONTROLLER_KINDS, ControllerSpec};
+    let base = load(common, DEFAULT_SCENARIO)?;
+    let mut runs = Vec::new();
+    for kind in kinds {
+        let kind = kind.trim();
+        let mut s = base.clone();
+        if s.controller.kind_name() != kind {
+            s.controller = ControllerSpec::default_of(kind).ok_or_else(|| {
+                CliError::input(format!(
+                    "--controllers: unknown controller kind \"{kind}\"; known kinds: {}",
+                    CONTROLLER_KINDS.join(", ")
+                ))
+            })?;
+        }
+        // A diverging controller is a result of the comparison, not a failure of the command.
+        let outcome = simulate(&s, common.quiet, kind).map(|sim| sim.metrics());
+        runs.push((kind.to_string(), outcome));
+    }
+    if let Some(path) = &common.metrics {
+        let json: serde_json::Map<String, serde_json::Value> = runs
+            .iter()
+            .map(|(kind, r)| {
+                let v = match r {
+                    Ok(m) => serde_json::json!({ "metrics": m, "failure": null }),
+                    Err(e) => serde_json::json!({ "metrics": null, "failure": e.message }),
+                };
+                (kind.clone(), v)
+            })
+            .collect();
+        let text = serde_json::Value::Object(json).to_string();
+        write_file(path, |w| w.write_all(text.as_bytes()))?;
+    }
+    if common.quiet {
+        return Ok(());
+    }
+    println!(
+        "{}: {:.0} s, steady window t >= {} s",
+        base.name,
+        base.run.duration,
+        base.run.steady_start()
+    );
+    println!(
+        "{:<8} {:>26} {:>14} {:>12} {:>11}  controller / outcome",
+        "kind", "steady RMS x, y, z (mm)", "max |e| (mm)", "effort", "saturated"
+    );
+    for (kind, r) in &runs {
+        match r {
+            Ok(m) => println!(
+                "{:<8} {:>26} {:>14.1} {:>12.1} {:>10.2}%  {}",
+                kind,
+                vec3(m.position_rms_steady, 1e3),
+                1e3 * m.position_error_norm_max_steady,
+                m.control_effort,
+                100.0 * m.saturated_fraction,
+                m.controller
+            ),
+            Err(e) => println!(
+                "{kind:<8} {:>26} {:>14} {:>12} {:>11}  stopped: {}",
+                "-", "-", "-", "-", e.message
+            ),
+        }
     }
     Ok(())
 }

@@ -14,6 +14,10 @@ pub trait DetMath: Sized {
     fn dsin_cos(self) -> (Self, Self);
     /// atan x.
     fn datan(self) -> Self;
+    /// atan2(self, x): the angle of the point (x, self).
+    fn datan2(self, x: Self) -> Self;
+    /// asin x.
+    fn dasin(self) -> Self;
     /// e^x.
     fn dexp(self) -> Self;
     /// ln x.
@@ -36,6 +40,14 @@ impl DetMath for f64 {
     #[inline]
     fn datan(self) -> f64 {
         libm::atan(self)
+    }
+    #[inline]
+    fn datan2(self, x: f64) -> f64 {
+        libm::atan2(self, x)
+    }
+    #[inline]
+    fn dasin(self) -> f64 {
+        libm::asin(self)
     }
     #[inline]
     fn dexp(self) -> f64 {

@@ -46,6 +46,7 @@ impl GhostKind {
             command_filter: match &s.controller {
                 ControllerSpec::Adp(c) => c.command_filter.clone(),
                 ControllerSpec::Pd(c) => c.command_filter.clone(),
+                _ => Default::default(),
             },
             ..PdConfig::default()
         };

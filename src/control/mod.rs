@@ -12,6 +12,7 @@ pub mod observer;
 pub mod pd;
 pub mod probing;
 pub mod riccati;
+pub mod se3;
 
 use nalgebra::{SVector, Vector3, Vector4};
 
@@ -235,6 +236,7 @@ macro_rules! controllers {
 controllers! {
     "adp" => Adp(adp::AdpConfig),
     "pd" => Pd(pd::PdConfig),
+    "se3" => Se3(se3::Se3Config),
 }
 
 impl Default for ControllerSpec {

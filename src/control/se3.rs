@@ -1,0 +1,226 @@
+//! The geometric tracking controller on SE(3) of Lee, Leok and McClamroch, "Geometric tracking
+//! control of a quadrotor UAV on SE(3)" (IEEE CDC 2010), in the form RotorPy's `SE3Control`
+//! implements it (the gains below are RotorPy's defaults):
+//!
+//! - desired force `F_des = m (-k_p e_p - k_d e_v + a_d + g e3)` (world frame, z up);
+//! - desired attitude from it and the reference yaw: `b3 = F_des / |F_des|`,
+//!   `b2 = b3 × [cos psi_d, sin psi_d, 0]` normalised, `b1 = b2 × b3`, `R_d = [b1 b2 b3]`;
+//! - collective thrust `T = F_des · (R e3)`;
+//! - attitude error `e_R = ½ vee(R_dᵀ R - Rᵀ R_d)`, rate error `e_w = w - [0, 0, psi_d']`;
+//! - torque `tau = I (-k_R e_R - k_w e_w) + w × I w`.
+//!
+//! The wrench goes through the mixer (eq. 11) and the PWM saturation like every controller's. It
+//! has no state, no observers and no learning: the standard baseline of the field.
+
+use nalgebra::{Matrix3, Vector3};
+use serde::{Deserialize, Serialize};
+
+use super::{
+    BuildContext, ControlInput, ControlOutput, Controller, ControllerKind, ControllerState,
+};
+use crate::math::DetMath;
+use crate::model::{Vehicle, Wrench, world_from_body};
+use crate::scenario::ScenarioError;
+use crate::settings::{Describe, Range, Setting, Visitor};
+
+/// Gains of the SE(3) controller (RotorPy's `SE3Control` defaults).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Se3Config {
+    /// Position gains k_p per axis, 1/s².
+    pub kp_position: [f64; 3],
+    /// Velocity gains k_d per axis, 1/s.
+    pub kd_velocity: [f64; 3],
+    /// Attitude gain k_R (times the inertia), 1/s².
+    pub kp_attitude: f64,
+    /// Body-rate gain k_w (times the inertia), 1/s.
+    pub kd_rate: f64,
+}
+
+impl Default for Se3Config {
+    fn default() -> Self {
+        Self {
+            kp_position: [6.5, 6.5, 15.0],
+            kd_velocity: [4.0, 4.0, 9.0],
+            kp_attitude: 544.0,
+            kd_rate: 46.64,
+        }
+    }
+}
+
+impl Describe for Se3Config {
+    fn describe(&mut self, v: &mut dyn Visitor) {
+        const KP: Setting = Setting::new("kp_position", "k_p position", "position gains per axis")
+            .unit("1/s²")
+            .range(Range::closed(0.0, 1e4));
+        const KD: Setting = Setting::new("kd_velocity", "k_d velocity", "velocity gains per axis")
+            .unit("1/s")
+            .range(Range::closed(0.0, 1e4));
+        const KR: Setting = Setting::new(
+            "kp_attitude",
+            "k_R attitude",
+            "attitude gain (the torque is I times it times e_R)",
+        )
+        .unit("1/s²")
+        .range(Range::closed(0.0, 1e6));
+        const KW: Setting = Setting::new(
+            "kd_rate",
+            "k_w body rate",
+            "body-rate gain (the torque is I times it times e_w)",
+        )
+        .unit("1/s")
+        .range(Range::closed(0.0, 1e4));
+        v.numbers(&KP, &mut self.kp_position);
+        v.numbers(&KD, &mut self.kd_velocity);
+        v.number(&KR, &mut self.kp_attitude);
+        v.number(&KW, &mut self.kd_rate);
+    }
+}
+
+impl ControllerKind for Se3Config {
+    fn build(&self, ctx: &BuildContext<'_>) -> Result<Box<dyn Controller>, ScenarioError> {
+        Ok(Box::new(Se3Controller {
+            vehicle: ctx.vehicle.clone(),
+            gains: self.clone(),
+        }))
+    }
+}
+
+/// `vee` of a skew-symmetric matrix: the vector `a` with `hat(a) = m`.
+fn vee(m: &Matrix3<f64>) -> Vector3<f64> {
+    Vector3::new(m[(2, 1)], m[(0, 2)], m[(1, 0)])
+}
+
+/// The attitude error `e_R = ½ vee(R_dᵀ R - Rᵀ R_d)` (Lee et al. 2010, eq. 10): zero at R = R_d,
+/// `sin(angle)` along the axis for a rotation about one axis.
+pub fn attitude_error(
+    world_from_body: &Matrix3<f64>,
+    world_from_desired: &Matrix3<f64>,
+) -> Vector3<f64> {
+    let r = world_from_body;
+    let rd = world_from_desired;
+    0.5 * vee(&(rd.transpose() * r - r.transpose() * rd))
+}
+
+/// The desired attitude from the desired force direction and the reference yaw.
+pub fn desired_attitude(force_world: &Vector3<f64>, yaw: f64) -> Matrix3<f64> {
+    let b3 = force_world.normalize();
+    let (s, c) = yaw.dsin_cos();
+    let c1 = Vector3::new(c, s, 0.0);
+    let b2 = b3.cross(&c1).normalize();
+    let b1 = b2.cross(&b3);
+    Matrix3::from_columns(&[b1, b2, b3])
+}
+
+/// Z-Y-X Euler angles `[phi, theta, psi]` of a rotation (the inverse of eq. 7).
+fn euler_from_rotation(r: &Matrix3<f64>) -> Vector3<f64> {
+    let theta = (-r[(2, 0)]).clamp(-1.0, 1.0).dasin();
+    let phi = r[(2, 1)].datan2(r[(2, 2)]);
+    let psi = r[(1, 0)].datan2(r[(0, 0)]);
+    Vector3::new(phi, theta, psi)
+}
+
+/// The SE(3) geometric controller.
+#[derive(Clone, Debug)]
+pub struct Se3Controller {
+    vehicle: Vehicle,
+    gains: Se3Config,
+}
+
+impl Controller for Se3Controller {
+    fn name(&self) -> &str {
+        "SE(3) geometric"
+    }
+
+    fn initial_state(&self) -> ControllerState {
+        ControllerState::zeros()
+    }
+
+    fn active_state_len(&self) -> usize {
+        0
+    }
+
+    fn evaluate(&self, input: &ControlInput<'_>, _xc: &ControllerState, out: &mut ControlOutput) {
+        let v = &self.vehicle;
+        let g = &self.gains;
+        let x = input.state;
+        let r = input.reference;
+        let ep = x.position - r.position;
+        let ev = x.velocity - r.velocity;
+        let mut force = r.acceleration + Vector3::new(0.0, 0.0, v.gravity);
+        for k in 0..3 {
+            force[k] -= g.kp_position[k] * ep[k] + g.kd_velocity[k] * ev[k];
+        }
+        force *= v.mass;
+        let world_from_body = world_from_body(&x.attitude);
+        // A force pointing down cannot be produced; keep the attitude defined (thrust 0 then).
+        let direction = if force[2] > 1e-9 * v.mass {
+            force
+        } else {
+            Vector3::new(force[0], force[1], 1e-9 * v.mass)
+        };
+        let world_from_desired = desired_attitude(&direction, r.yaw);
+        let thrust = force.dot(&world_from_body.column(2).into_owned()).max(0.0);
+        let e_r = attitude_error(&world_from_body, &world_from_desired);
+        let rates_d = Vector3::new(0.0, 0.0, r.yaw_rate);
+        let e_w = x.body_rates - rates_d;
+        let inertia = v.inertia_matrix();
+        let w = x.body_rates;
+        let torque = inertia * (-g.kp_attitude * e_r - g.kd_rate * e_w) + w.cross(&(inertia * w));
+        out.pwm_cmd = v.pwm_from_wrench(&Wrench { thrust, torque });
+        out.actuation = input.actuator.apply(&out.pwm_cmd);
+        out.state_dot
+            .as_mut_slice()
+            .iter_mut()
+            .for_each(|d| *d = 0.0);
+
+        if !input.telemetry {
+            return;
+        }
+        let att_d = euler_from_rotation(&world_from_desired);
+        let t = &mut out.telemetry;
+        *t = Default::default();
+        t.attitude_ref = att_d;
+        t.body_rates_ref = rates_d;
+        t.e1 = [ep[0], ep[1], ep[2], ev[0], ev[1], ev[2]];
+        let ea = x.attitude - att_d;
+        t.e2 = [ea[0], ea[1], ea[2], e_w[0], e_w[1], e_w[2]];
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn rx(a: f64) -> Matrix3<f64> {
+        let (s, c) = a.sin_cos();
+        Matrix3::new(1.0, 0.0, 0.0, 0.0, c, -s, 0.0, s, c)
+    }
+
+    #[test]
+    fn attitude_error_is_zero_at_the_desired_attitude_and_sin_of_a_roll() {
+        let rd = world_from_body(&Vector3::new(0.3, -0.2, 1.1));
+        assert!(attitude_error(&rd, &rd).norm() < 1e-15);
+        for a in [0.1, 0.5, 1.0, 1.5] {
+            // R = R_d Rx(a): R_dᵀ R - Rᵀ R_d = Rx(a) - Rx(-a), whose vee is [2 sin a, 0, 0].
+            let e = attitude_error(&(rd * rx(a)), &rd);
+            assert!(
+                (e - Vector3::new(a.sin(), 0.0, 0.0)).norm() < 1e-12,
+                "{a}: {e}"
+            );
+        }
+    }
+
+    #[test]
+    fn desired_attitude_points_the_thrust_along_the_force_with_the_yaw() {
+        let f = Vector3::new(1.0, -2.0, 15.0);
+        let r = desired_attitude(&f, 0.4);
+        assert!((r.column(2) - f.normalize()).norm() < 1e-12);
+        assert!((r.transpose() * r - Matrix3::identity()).norm() < 1e-12);
+        assert!((r.determinant() - 1.0).abs() < 1e-12);
+        // Hover: the desired attitude is the pure yaw.
+        let hover = desired_attitude(&Vector3::new(0.0, 0.0, 1.0), 0.4);
+        assert!((hover - world_from_body(&Vector3::new(0.0, 0.0, 0.4))).norm() < 1e-12);
+        assert!((euler_from_rotation(&hover) - Vector3::new(0.0, 0.0, 0.4)).norm() < 1e-12);
+    }
+}

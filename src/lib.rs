@@ -9,6 +9,7 @@ pub mod control;
 pub mod disturbance;
 pub mod export;
 pub mod math;
+pub mod mismatch;
 pub mod model;
 pub mod reference;
 pub mod scenario;

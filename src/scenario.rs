@@ -9,6 +9,7 @@ use serde::{Deserialize, Serialize};
 use crate::control::ControllerSpec;
 use crate::control::adp::CriticWeights;
 use crate::disturbance::DisturbanceSpec;
+use crate::mismatch::Mismatch;
 use crate::model::Vehicle;
 use crate::reference::ReferenceSpec;
 use crate::settings::{self, Describe, Range, Setting, Visitor};
@@ -142,9 +143,13 @@ pub struct Scenario {
     /// Seed of every random draw (the probing signal unless it has its own).
     #[serde(default)]
     pub seed: u64,
-    /// The vehicle (Table 1 by default).
+    /// The vehicle the controller is built for (Table 1 by default); the plant too, unless
+    /// `mismatch` says otherwise.
     #[serde(default)]
     pub vehicle: Vehicle,
+    /// The true plant's parameters as factors of `vehicle` (all 1: an exact model).
+    #[serde(default, skip_serializing_if = "Mismatch::is_exact")]
+    pub mismatch: Mismatch,
     /// Initial state (all zero by default, as in the paper).
     #[serde(default)]
     pub initial: InitialState,
@@ -367,6 +372,9 @@ impl Describe for Scenario {
         v.text(&DESCRIPTION, &mut self.description);
         v.integer(&SEED, &mut self.seed);
         v.section("vehicle", "Vehicle", &mut |v| self.vehicle.describe(v));
+        v.section("mismatch", "Model mismatch", &mut |v| {
+            self.mismatch.describe(v)
+        });
         v.section("initial", "Initial state", &mut |v| {
             self.initial.describe(v)
         });
@@ -446,6 +454,10 @@ pub const EMBEDDED_ASSETS: &[(&str, &str)] = &[
     (
         "scenarios/attitude-learning.toml",
         include_str!("../assets/scenarios/attitude-learning.toml"),
+    ),
+    (
+        "scenarios/payload-mismatch.toml",
+        include_str!("../assets/scenarios/payload-mismatch.toml"),
     ),
     (
         "scenarios/pd-baseline.toml",
@@ -685,6 +697,11 @@ impl Scenario {
         settings::reset_fields_changed(&mut self.clone(), &mut other.clone())
     }
 
+    /// The vehicle the simulation flies: `vehicle` with the model mismatch applied.
+    pub fn plant(&self) -> Vehicle {
+        self.mismatch.plant(&self.vehicle)
+    }
+
     /// A scenario with every setting at its default (the paper's helix, disturbances and
     /// controller), as a file that names only `name` and `[run] duration` would give.
     pub fn with_defaults(name: &str) -> Self {
@@ -693,6 +710,7 @@ impl Scenario {
             description: String::new(),
             seed: 0,
             vehicle: Vehicle::default(),
+            mismatch: Mismatch::default(),
             initial: InitialState::default(),
             reference: ReferenceSpec::default(),
             disturbance: DisturbanceSpec::default(),

@@ -618,21 +618,7 @@ impl QuadsimApp {
 
 /// The default scenario (the paper's tracking run).
 pub fn default_scenario() -> Scenario {
-    Scenario::builtin(DEFAULT_SCENARIO).unwrap_or_else(|_| Scenario {
-        name: "default".into(),
-        description: String::new(),
-        seed: 0,
-        vehicle: Default::default(),
-        initial: Default::default(),
-        reference: Default::default(),
-        disturbance: Default::default(),
-        controller: Default::default(),
-        integrator: Default::default(),
-        run: Default::default(),
-        limits: Default::default(),
-        output: Default::default(),
-        base_dir: None,
-    })
+    Scenario::builtin(DEFAULT_SCENARIO).unwrap_or_else(|_| Scenario::with_defaults("default"))
 }
 
 /// The panels' background colour of `visuals` (the dark theme's when the panels are transparent).

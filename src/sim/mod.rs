@@ -163,7 +163,7 @@ impl Simulation {
         let ctrl = controller.initial_state();
         let mut sim = Self {
             scenario: scenario.clone(),
-            vehicle: scenario.vehicle.clone(),
+            vehicle: scenario.plant(),
             reference: scenario.reference.clone(),
             disturbance: scenario.disturbance.clone(),
             controller,
@@ -189,7 +189,7 @@ impl Simulation {
             last_trig: AttitudeTrig::new(&plant.body.attitude),
         };
         // With the motor lag the motors start at the first command, clamped.
-        if scenario.vehicle.motor_bandwidth.is_some() {
+        if sim.vehicle.motor_bandwidth.is_some() {
             sim.evaluate_at(0.0, &plant, &ctrl, None, false, false);
             let (clamped, _) = crate::model::saturate_pwm(&sim.out.pwm_cmd);
             sim.plant.motors = clamped;
@@ -312,7 +312,7 @@ impl Simulation {
         let ctrl = self.ctrl;
         self.controller = controller;
         self.ctrl = ctrl;
-        self.vehicle = scenario.vehicle.clone();
+        self.vehicle = scenario.plant();
         self.reference = scenario.reference.clone();
         self.disturbance = scenario.disturbance.clone();
         if scenario.integrator.dt != self.dt {

@@ -18,6 +18,7 @@ pub mod share;
 pub mod sim;
 pub mod telemetry;
 pub mod web_state;
+pub mod wind;
 
 #[cfg(feature = "gui")]
 pub mod app;

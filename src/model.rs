@@ -53,7 +53,13 @@ pub struct Vehicle {
     pub drag: [f64; 3],
     /// Motor bandwidth B_w of eq. 9, rad/s. `None` uses the instantaneous motor model of eq. 10.
     pub motor_bandwidth: Option<f64>,
+    /// Drag area C_D A of an optional quadratic drag `-½ rho C_D A |v_air| v_air`, m² (not in the
+    /// paper; `None`: the paper's linear drag alone).
+    pub drag_area: Option<f64>,
 }
+
+/// Air density at sea level (ISA), kg/m³, for the quadratic drag.
+pub const AIR_DENSITY: f64 = 1.225;
 
 impl Default for Vehicle {
     fn default() -> Self {
@@ -66,6 +72,7 @@ impl Default for Vehicle {
             inertia: [0.03, 0.03, 0.04],
             drag: [0.012, 0.012, 0.012],
             motor_bandwidth: None,
+            drag_area: None,
         }
     }
 }
@@ -111,6 +118,14 @@ impl Describe for Vehicle {
         v.numbers(&INERTIA, &mut self.inertia);
         v.numbers(&DRAG, &mut self.drag);
         v.optional_number(&MOTOR_BANDWIDTH, &mut self.motor_bandwidth, 50.0);
+        const DRAG_AREA: Setting = Setting::new(
+            "drag_area",
+            "drag area C_D A",
+            "quadratic drag -½ rho C_D A |v_air| v_air (rho = 1.225 kg/m³; not in the paper); absent: linear drag only",
+        )
+        .unit("m²")
+        .range(Range::closed(0.0, 100.0));
+        v.optional_number(&DRAG_AREA, &mut self.drag_area, 0.05);
     }
 }
 
@@ -332,6 +347,29 @@ pub fn body_rates_from_euler_rates_dot(
 #[inline]
 pub fn resultant_force_world(vehicle: &Vehicle, trig: &AttitudeTrig, thrust: f64) -> Vector3<f64> {
     trig.body_z_world() * thrust - Vector3::new(0.0, 0.0, vehicle.mass * vehicle.gravity)
+}
+
+/// The aerodynamic force of the air-relative velocity `v - wind` beyond eq. 12's linear drag of
+/// the ground velocity `-k v` (which the plant applies already), N, world frame:
+/// `k (wind) - ½ rho C_D A |v - wind| (v - wind)`. With the linear drag, the total is
+/// `-k (v - wind) - ½ rho C_D A |v - wind| (v - wind)`: the drag of the air-relative velocity.
+pub fn wind_force_world(
+    vehicle: &Vehicle,
+    velocity: &Vector3<f64>,
+    wind: &Vector3<f64>,
+) -> Vector3<f64> {
+    let linear = Vector3::new(
+        vehicle.drag[0] * wind[0],
+        vehicle.drag[1] * wind[1],
+        vehicle.drag[2] * wind[2],
+    );
+    match vehicle.drag_area {
+        Some(area) => {
+            let air = velocity - wind;
+            linear - air * (0.5 * AIR_DENSITY * area * air.norm())
+        }
+        None => linear,
+    }
 }
 
 /// Eq. 12's drift f_1 acceleration rows: -k v / m.

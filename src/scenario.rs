@@ -13,6 +13,7 @@ use crate::mismatch::Mismatch;
 use crate::model::Vehicle;
 use crate::reference::ReferenceSpec;
 use crate::settings::{self, Describe, Range, Setting, Visitor};
+use crate::wind::WindConfig;
 
 /// Initial state of the vehicle.
 #[derive(Clone, Debug, PartialEq, Default, Serialize, Deserialize)]
@@ -150,6 +151,9 @@ pub struct Scenario {
     /// The true plant's parameters as factors of `vehicle` (all 1: an exact model).
     #[serde(default, skip_serializing_if = "Mismatch::is_exact")]
     pub mismatch: Mismatch,
+    /// Wind (none by default).
+    #[serde(default, skip_serializing_if = "WindConfig::is_default")]
+    pub wind: WindConfig,
     /// Initial state (all zero by default, as in the paper).
     #[serde(default)]
     pub initial: InitialState,
@@ -375,6 +379,7 @@ impl Describe for Scenario {
         v.section("mismatch", "Model mismatch", &mut |v| {
             self.mismatch.describe(v)
         });
+        v.section("wind", "Wind", &mut |v| self.wind.describe(v));
         v.section("initial", "Initial state", &mut |v| {
             self.initial.describe(v)
         });
@@ -458,6 +463,10 @@ pub const EMBEDDED_ASSETS: &[(&str, &str)] = &[
     (
         "scenarios/payload-mismatch.toml",
         include_str!("../assets/scenarios/payload-mismatch.toml"),
+    ),
+    (
+        "scenarios/windy-helix.toml",
+        include_str!("../assets/scenarios/windy-helix.toml"),
     ),
     (
         "scenarios/pd-baseline.toml",
@@ -711,6 +720,7 @@ impl Scenario {
             seed: 0,
             vehicle: Vehicle::default(),
             mismatch: Mismatch::default(),
+            wind: WindConfig::default(),
             initial: InitialState::default(),
             reference: ReferenceSpec::default(),
             disturbance: DisturbanceSpec::default(),

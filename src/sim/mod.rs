@@ -15,6 +15,7 @@ use crate::control::{
 use crate::disturbance::{Disturbance, DisturbanceSpec};
 use crate::model::{
     AttitudeTrig, RigidBodyState, Vehicle, resultant_force_world, rigid_body_derivative_trig,
+    wind_force_world,
 };
 use crate::reference::{Reference, ReferenceSample, ReferenceSpec};
 use crate::scenario::{Scenario, ScenarioError};
@@ -363,7 +364,13 @@ impl Simulation {
         telemetry: bool,
         residuals: bool,
     ) -> (PlantState, Vector3<f64>, Vector3<f64>, ReferenceSample) {
-        let (r, d_p, d_a) = self.exogenous(t);
+        let (r, mut d_p, d_a) = self.exogenous(t);
+        // Wind and quadratic drag act through the air-relative velocity: a force that depends on
+        // the state, added to the compound disturbance the plant feels (and the recorder keeps).
+        if !self.scenario.wind.is_calm() || self.vehicle.drag_area.is_some() {
+            let wind = self.scenario.wind.velocity_at(t);
+            d_p += wind_force_world(&self.vehicle, &x.body.velocity, &wind);
+        }
         let actuator = Actuator {
             vehicle: &self.vehicle,
             motor_pwm: self.vehicle.motor_bandwidth.map(|_| x.motors),

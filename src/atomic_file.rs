@@ -76,7 +76,7 @@ mod tests {
     #[test]
     fn a_write_that_fails_halfway_leaves_the_old_file() {
         let d = dir("fail");
-        let target = d.join("run.csv");
+        let target = d.join("flight.csv");
         fs::write(&target, "old content\n").unwrap();
         let e = write_atomic(&target, |w| {
             w.write_all(&[b'x'; 100_000])?;
@@ -85,7 +85,7 @@ mod tests {
         .unwrap_err();
         assert!(e.to_string().contains("simulated"));
         assert_eq!(fs::read_to_string(&target).unwrap(), "old content\n");
-        assert_eq!(entries(&d), vec!["run.csv"], "no temporary file is left");
+        assert_eq!(entries(&d), vec!["flight.csv"], "no temporary file is left");
         // Without an old file, a failed write leaves none.
         let fresh = d.join("new.json");
         assert!(

@@ -6,6 +6,9 @@ use quadsim::control::adp::CriticWeights;
 use quadsim::scenario::Scenario;
 use quadsim::sim::{Metrics, PAPER_W_C1, Simulation};
 
+mod independent;
+use independent::kleinman;
+
 struct Learned {
     weights: CriticWeights,
     metrics: Metrics,
@@ -27,30 +30,6 @@ fn learned() -> &'static Learned {
             metrics,
         }
     })
-}
-
-/// Stabilising solution of the 2x2 Riccati equation by Newton-Kleinman iteration: each step solves
-/// the Lyapunov equation (A - B K)^T P + P (A - B K) + Q + K^T r K = 0 by vectorisation. Independent of
-/// the closed form the library uses.
-fn kleinman(a: f64, b: f64, q_pos: f64, q_rate: f64, r: f64) -> [f64; 3] {
-    use nalgebra::{Matrix2, Matrix4, Vector4};
-    let am = Matrix2::new(0.0, 1.0, 0.0, -a);
-    let bm = nalgebra::Vector2::new(0.0, b);
-    let q = Matrix2::new(q_pos, 0.0, 0.0, q_rate);
-    let mut k = nalgebra::RowVector2::new(1.0, 1.0); // stabilising start: u = -(e + e')
-    let mut p = Matrix2::zeros();
-    for _ in 0..60 {
-        let ac = am - bm * k;
-        let rhs = -(q + k.transpose() * r * k);
-        // vec(Ac^T P + P Ac) = (I kron Ac^T + Ac^T kron I) vec(P)
-        let i2 = Matrix2::identity();
-        let l: Matrix4<f64> = i2.kronecker(&ac.transpose()) + ac.transpose().kronecker(&i2);
-        let v = Vector4::new(rhs[(0, 0)], rhs[(1, 0)], rhs[(0, 1)], rhs[(1, 1)]);
-        let sol = l.lu().solve(&v).expect("Lyapunov equation solvable");
-        p = Matrix2::new(sol[0], sol[2], sol[1], sol[3]);
-        k = (bm.transpose() * p) / r;
-    }
-    [p[(0, 0)], p[(0, 1)], p[(1, 1)]]
 }
 
 fn riccati_w_c1(s: &Scenario) -> [f64; 9] {

@@ -20,6 +20,7 @@ use crate::model::{
 use crate::reference::{Reference, ReferenceSample, ReferenceSpec};
 use crate::scenario::{Scenario, ScenarioError};
 use crate::telemetry::{Recording, Sample};
+use crate::wind::WindConfig;
 pub use metrics::{Metrics, MetricsAccumulator, PAPER_W_C1, PAPER_W_C2};
 
 /// Why a simulation cannot start or stopped.
@@ -92,6 +93,13 @@ fn riccati_w_c1(scenario: &Scenario) -> Option<[f64; 9]> {
     position_riccati_weights(&scenario.vehicle, &adp.position_critic)
 }
 
+/// The wind the plant feels through its air-relative velocity, or `None` when it feels none
+/// (calm air and no quadratic drag).
+fn air_relative_wind(scenario: &Scenario) -> Option<WindConfig> {
+    let quadratic = scenario.plant().drag_area.is_some();
+    (quadratic || !scenario.wind.is_calm()).then(|| scenario.wind.clone())
+}
+
 /// A running closed-loop simulation.
 pub struct Simulation {
     scenario: Scenario,
@@ -114,6 +122,9 @@ pub struct Simulation {
     metrics: MetricsAccumulator,
     riccati_w_c1: Option<[f64; 9]>,
     memo: ExogenousMemo,
+    /// The wind, when the plant feels an air-relative force (wind or quadratic drag); `None`
+    /// skips that force (and its cost) in every evaluation.
+    wind: Option<WindConfig>,
     failure: Option<SimError>,
     out: ControlOutput,
     /// Sines and cosines of the attitude of the last evaluation.
@@ -185,6 +196,7 @@ impl Simulation {
             ),
             riccati_w_c1: riccati_w_c1(scenario),
             memo: ExogenousMemo::default(),
+            wind: air_relative_wind(scenario),
             failure: None,
             out: ControlOutput::default(),
             last_trig: AttitudeTrig::new(&plant.body.attitude),
@@ -330,6 +342,7 @@ impl Simulation {
         }
         self.riccati_w_c1 = riccati_w_c1(scenario);
         self.memo = ExogenousMemo::default();
+        self.wind = air_relative_wind(scenario);
         let base = self.scenario.base_dir.clone();
         self.scenario = scenario.clone();
         if self.scenario.base_dir.is_none() {
@@ -367,8 +380,8 @@ impl Simulation {
         let (r, mut d_p, d_a) = self.exogenous(t);
         // Wind and quadratic drag act through the air-relative velocity: a force that depends on
         // the state, added to the compound disturbance the plant feels (and the recorder keeps).
-        if !self.scenario.wind.is_calm() || self.vehicle.drag_area.is_some() {
-            let wind = self.scenario.wind.velocity_at(t);
+        if let Some(wind) = &self.wind {
+            let wind = wind.velocity_at(t);
             d_p += wind_force_world(&self.vehicle, &x.body.velocity, &wind);
         }
         let actuator = Actuator {

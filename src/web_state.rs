@@ -31,8 +31,12 @@
 //!   controls: {                       // CSS pixels relative to the canvas' top-left corner
 //!     play_pause: {x, y, w, h}, observers_toggle: {...}, reset: {...}, copy_link: {...},
 //!     view_3d: {...},                 // the 3D view's rectangle
-//!     files_menu: {...}, download_scenario: {...} | null   // the latter while Files is open
-//!   }
+//!     files_menu: {...}, download_scenario: {...} | null,  // the latter while Files is open
+//!     download_csv, upload_recording, upload_sweep: {...} | null,  // while Files is open
+//!     fly_sample: {...} | null,       // the sweep window's "Fly this sample"
+//!   },
+//!   loaded_recording_samples: 0,      // rows of an opened recording CSV
+//!   sweep: null | { name, rows, total, failed, selected, error },  // the sweep results window
 //! }
 //! ```
 
@@ -85,6 +89,27 @@ pub struct PublishedControls {
     pub download_csv: Option<CssRect>,
     /// The Files menu's "Open recording CSV…" upload (web), while the menu is open.
     pub upload_recording: Option<CssRect>,
+    /// The Files menu's "Open sweep results…" upload (web), while the menu is open.
+    pub upload_sweep: Option<CssRect>,
+    /// The sweep results window's "Fly this sample" button, while the window shows results.
+    pub fly_sample: Option<CssRect>,
+}
+
+/// The sweep results window, while open.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct PublishedSweep {
+    /// The sweep's name (from its `sweep.json`), or "" before any results were opened.
+    pub name: String,
+    /// Rows read from `results.csv`.
+    pub rows: usize,
+    /// Samples the sweep has in all.
+    pub total: u64,
+    /// Rows that record a failed sample.
+    pub failed: u64,
+    /// The sample "Fly this sample" loads.
+    pub selected: Option<u64>,
+    /// Why the files could not be opened or the sample not flown.
+    pub error: Option<String>,
 }
 
 /// The comparison ("ghost") run, when on.
@@ -123,6 +148,8 @@ pub struct PublishedState {
     pub controls: PublishedControls,
     /// Samples of the recording opened from a CSV file (shown as the comparison), 0 if none.
     pub loaded_recording_samples: usize,
+    /// The sweep results window, while open.
+    pub sweep: Option<PublishedSweep>,
 }
 
 impl PublishedState {

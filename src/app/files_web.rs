@@ -183,14 +183,12 @@ impl WebFiles {
             self.upload_recording(state, ui.ctx());
             ui.close();
         }
-        if ui
-            .button("Open sweep results…")
-            .on_hover_text(
-                "pick the files of a `quadsim sweep` results folder together: results.csv, \
-                 sweep.json, sweep.toml and base.toml",
-            )
-            .clicked()
-        {
+        let r = ui.button("Open sweep results…").on_hover_text(
+            "pick the files of a `quadsim sweep` results folder together: results.csv, \
+             sweep.json, sweep.toml and base.toml",
+        );
+        rects.upload_sweep = Some(r.rect);
+        if r.clicked() {
             self.upload_sweep(state, ui.ctx());
             ui.close();
         }

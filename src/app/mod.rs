@@ -80,6 +80,8 @@ pub struct ControlRects {
     pub download_csv: Option<egui::Rect>,
     /// Web: the Files menu's "Open recording CSV…" entry, while the menu is open.
     pub upload_recording: Option<egui::Rect>,
+    /// Web: the Files menu's "Open sweep results…" entry, while the menu is open.
+    pub upload_sweep: Option<egui::Rect>,
 }
 
 /// The 3D renderer the app draws its view with, as the window or eframe hands it over.
@@ -255,7 +257,10 @@ impl QuadsimApp {
                 download_scenario: rect(self.rects.download_scenario),
                 download_csv: rect(self.rects.download_csv),
                 upload_recording: rect(self.rects.upload_recording),
+                upload_sweep: rect(self.rects.upload_sweep),
+                fly_sample: rect(self.sweep.fly_button),
             },
+            sweep: self.sweep.published(),
             loaded_recording_samples: s.loaded_recording.as_ref().map_or(0, |(_, r)| r.len()),
             ..Default::default()
         };
@@ -275,6 +280,7 @@ impl QuadsimApp {
         self.rects.download_scenario = None;
         self.rects.download_csv = None;
         self.rects.upload_recording = None;
+        self.rects.upload_sweep = None;
         self.files.poll(&mut self.state);
         theme::apply(ui.ctx(), self.state.view.settings.theme);
         controls::keyboard(ui.ctx(), &mut self.state);

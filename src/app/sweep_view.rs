@@ -63,6 +63,8 @@ pub struct SweepView {
     pub sort: (SortKey, bool),
     /// Row positions in the table's order, and the sort they are for.
     order: Option<((SortKey, bool), Vec<usize>)>,
+    /// Where "Fly this sample" was drawn this frame (the browser tests click it).
+    pub fly_button: Option<egui::Rect>,
 }
 
 /// A metric's value as shown: metres in mm, the rest as is.
@@ -171,6 +173,30 @@ impl SweepView {
         }
     }
 
+    /// What the browser tests read of the window (`None` while it is closed).
+    pub fn published(&self) -> Option<crate::web_state::PublishedSweep> {
+        if !self.open {
+            return None;
+        }
+        let mut p = crate::web_state::PublishedSweep {
+            selected: self.selected,
+            error: self.error.clone(),
+            ..Default::default()
+        };
+        if let Some(o) = &self.opened {
+            p.name = o.results.meta.name.clone();
+            p.rows = o.results.rows.len();
+            p.total = o.results.meta.total;
+            p.failed = o
+                .results
+                .rows
+                .iter()
+                .filter(|r| r.failure.is_some())
+                .count() as u64;
+        }
+        Some(p)
+    }
+
     /// Loads sample `index`'s full scenario into the app and resets it.
     pub fn fly(&mut self, state: &mut AppState, index: u64) {
         let Some(o) = &self.opened else {
@@ -206,6 +232,7 @@ impl SweepView {
         if let Some(o) = incoming {
             self.show(o);
         }
+        self.fly_button = None;
         if !self.open {
             return;
         }
@@ -388,6 +415,7 @@ impl SweepView {
                 .add_enabled(can_fly, egui::Button::new("Fly this sample"))
                 .on_hover_text("load this sample's full scenario into the app and reset")
                 .on_disabled_hover_text("the folder has no sweep file to regenerate it from");
+            self.fly_button = Some(button.rect);
             if button.clicked() {
                 fly = Some(index);
             }

@@ -299,6 +299,49 @@ test('Files > Recording CSV downloads, and the download uploads back as the comp
   });
 });
 
+test('Files > Open sweep results shows an uploaded results folder and flies a sample', { timeout: 2 * LONG }, async (t) => {
+  if (!process.env.QUADSIM_BIN) {
+    t.skip('QUADSIM_BIN (the native CLI, which runs the sweep) is not set');
+    return;
+  }
+  // A tiny sweep, run natively: two controllers x two replicates with the plant's mass drawn.
+  const dir = fs.mkdtempSync(path.join(os.tmpdir(), 'quadsim-web-sweep-'));
+  const sweepFile = path.join(dir, 'tiny.toml');
+  fs.writeFileSync(sweepFile, [
+    'name = "tiny"', 'base = "paper-tracking"', 'seed = 11', 'samples = 2',
+    'group_by = "controller.kind"', '', '[per_sample]', 'seed = true', '', '[parameters]',
+    'run.duration = 0.5', 'run.steady_window_start = 0.25',
+    'controller.kind = { list = ["adp", "pd"] }',
+    'mismatch.mass = { scale = { uniform = [0.8, 1.2] } }', '',
+  ].join('\n'));
+  const out = path.join(dir, 'results');
+  execFileSync(process.env.QUADSIM_BIN, ['sweep', sweepFile, '--out', out, '--no-figures', '--quiet']);
+  const expected = execFileSync(process.env.QUADSIM_BIN, ['sweep', sweepFile, '--sample', '0', '--print'], { encoding: 'utf8' });
+  const files = ['results.csv', 'sweep.json', 'sweep.toml', 'base.toml'].map((f) => path.join(out, f));
+  files.forEach((f) => assert.ok(fs.existsSync(f), `the sweep wrote ${f}`));
+  await withPage(`${server.url}?webgl`, async (page) => {
+    // Room for the results window beside the app (its "Fly this sample" button must be on screen).
+    await page.setViewportSize({ width: 1280, height: 900 });
+    await waitForState(page, (s) => s.frame > 2 && s.controls.files_menu);
+    await clickControl(page, 'files_menu');
+    const chooser = page.waitForEvent('filechooser', { timeout: 30_000 });
+    await clickControl(page, 'upload_sweep');
+    await (await chooser).setFiles(files);
+    const s = await waitForState(page, (s) => s.sweep && (s.sweep.rows > 0 || s.sweep.error), null, 60_000);
+    assert.equal(s.sweep.error, null);
+    assert.equal(s.sweep.name, 'tiny');
+    assert.equal(s.sweep.rows, 4, 'every sample of results.csv is listed');
+    assert.equal(s.sweep.total, 4);
+    assert.equal(s.sweep.failed, 0);
+    assert.equal(s.sweep.selected, 0);
+    await clickControl(page, 'fly_sample');
+    const flown = await waitForState(page, (s, before) => s.scenario_name === 'tiny-0' && s.link !== before, s.link, 60_000);
+    assert.equal(flown.sweep.error, null);
+    assert.equal(scenarioFromLink(flown.link), expected, 'the app runs what `quadsim sweep --sample 0 --print` prints');
+  });
+  fs.rmSync(dir, { recursive: true, force: true });
+});
+
 for (const [what, query] of [
   ['garbage', 's=%%%not-a-scenario'],
   ['an unknown version', 's=v9.AAAA'],

@@ -663,3 +663,58 @@ fn the_sweep_file_of_docs_sweep_md_draws_every_grid_point() {
         assert!(drawn.scenario.validation_errors().is_empty(), "sample {i}");
     }
 }
+
+/// A base scenario that names its weights file by a relative path: the results folder keeps a
+/// copy beside its `base.toml` (and so does a merge of shards), so the folder regenerates and
+/// flies its samples, with those weights, once the original files are gone.
+#[test]
+fn a_base_scenarios_weights_file_travels_with_its_results_folder() {
+    let src = temp_dir("weights-src");
+    let builtin = Scenario::builtin("paper-tracking").expect("built-in");
+    let weights_text = builtin
+        .read_referenced("builtin:paper-learned")
+        .expect("built-in weights");
+    std::fs::create_dir_all(src.join("w")).expect("dir");
+    std::fs::write(src.join("w/learned.json"), &weights_text).expect("weights");
+    let (_, base_text) = quadsim::scenario::EMBEDDED_ASSETS
+        .iter()
+        .find(|(p, _)| *p == "scenarios/paper-tracking.toml")
+        .expect("embedded");
+    let weights_line = "weights_file = \"builtin:paper-learned\"";
+    assert!(base_text.contains(weights_line));
+    let base_text = base_text.replace(weights_line, "weights_file = \"w/learned.json\"");
+    std::fs::write(src.join("my-base.toml"), base_text).expect("base");
+    std::fs::write(
+        src.join("sweep.toml"),
+        "name = \"own-weights\"\nbase = \"my-base.toml\"\nsamples = 3\n\n[parameters]\n\
+         run.duration = 0.3\nrun.steady_window_start = 0.1\n\
+         mismatch.mass = { scale = { uniform = [0.9, 1.1] } }\n",
+    )
+    .expect("sweep");
+    let s = SweepSpec::load(&src.join("sweep.toml").display().to_string()).expect("sweep");
+    let whole = temp_dir("weights-whole");
+    run(&s, 1, None, Some(&whole), None);
+    let shards: Vec<PathBuf> = (1..=2)
+        .map(|k| {
+            let dir = temp_dir(&format!("weights-shard{k}"));
+            run(&s, 1, Some(Shard { k, n: 2 }), Some(&dir), None);
+            dir
+        })
+        .collect();
+    let merged = temp_dir("weights-merged");
+    quadsim::sweep::merge::merge_into(&shards, &merged).expect("merges");
+    std::fs::remove_dir_all(&src).expect("the original files go");
+
+    let expected: quadsim::control::adp::CriticWeights =
+        serde_json::from_str(&weights_text).expect("weights json");
+    for dir in [&whole, &merged] {
+        assert_eq!(read(dir, "w/learned.json"), weights_text.as_bytes());
+        let opened = quadsim::sweep::folder::OpenedSweep::open_dir(dir).expect("opens");
+        assert!(opened.warning.is_none(), "{:?}", opened.warning);
+        let scenario = opened.scenario_of(2).expect("sample 2");
+        let loaded = scenario.load_weights().expect("the kept weights load");
+        assert_eq!(loaded, Some(expected.clone()), "{}", dir.display());
+        let mut sim = Simulation::new(&scenario).expect("flies");
+        sim.run_to_end(|_| {}).expect("runs");
+    }
+}

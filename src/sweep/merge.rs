@@ -78,15 +78,16 @@ pub fn merge_results(parts: Vec<(String, Results)>) -> Result<Results, ScenarioE
 /// Merges `dirs` into `out`: the results files and the sweep file.
 pub fn merge_into(dirs: &[PathBuf], out: &Path) -> Result<Results, ScenarioError> {
     let merged = merge(dirs)?;
-    for name in [SWEEP_FILE, BASE_FILE] {
-        if let Ok(text) = std::fs::read(dirs[0].join(name)) {
-            let path = out.join(name);
-            crate::atomic_file::write_bytes_atomic(&path, &text).map_err(|e| {
-                ScenarioError::Io {
-                    path: path.display().to_string(),
-                    message: e.to_string(),
-                }
-            })?;
+    let mut kept = vec![SWEEP_FILE.to_string(), BASE_FILE.to_string()];
+    // The base scenario's weights file, where the shards keep a copy (see `kept_weights_path`).
+    if let Ok(text) = std::fs::read_to_string(dirs[0].join(BASE_FILE))
+        && let Ok(base) = crate::scenario::Scenario::from_toml_str(&text, BASE_FILE)
+    {
+        kept.extend(super::runner::kept_weights_path(&base));
+    }
+    for name in &kept {
+        if let Ok(bytes) = std::fs::read(dirs[0].join(name)) {
+            super::runner::write_kept_file(&out.join(name), &bytes)?;
         }
     }
     merged.write_to(out)?;

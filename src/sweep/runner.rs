@@ -116,6 +116,35 @@ pub fn fingerprint(spec: &SweepSpec) -> String {
     )
 }
 
+/// The weights file a results folder keeps a copy of: the one the base scenario names by a
+/// relative path that stays inside the scenario's folder (`weights_file = "learned.json"`,
+/// `"out/w.json"`), copied to the same path in the results folder, where `base.toml` (written with
+/// the same text, so the fingerprint holds) resolves it. Built-in weights need no copy; an absolute
+/// path, or one that leaves the folder, is left where it is.
+pub fn kept_weights_path(base: &Scenario) -> Option<String> {
+    let path = base.controller.adp()?.weights_file.as_ref()?;
+    let inside = !path.starts_with(crate::scenario::BUILTIN_PREFIX)
+        && Path::new(path)
+            .components()
+            .all(|c| matches!(c, std::path::Component::Normal(_)));
+    inside.then(|| path.clone())
+}
+
+/// Writes a file of the results folder atomically, creating its parent folders.
+pub(crate) fn write_kept_file(
+    path: &Path,
+    bytes: &[u8],
+) -> Result<(), crate::scenario::ScenarioError> {
+    let io = |e: std::io::Error| crate::scenario::ScenarioError::Io {
+        path: path.display().to_string(),
+        message: e.to_string(),
+    };
+    if let Some(parent) = path.parent() {
+        std::fs::create_dir_all(parent).map_err(io)?;
+    }
+    crate::atomic_file::write_bytes_atomic(path, bytes).map_err(io)
+}
+
 /// The number of samples of a slice and the index of its `p`-th sample.
 fn slice(total: u64, shard: Option<Shard>) -> (u64, impl Fn(u64) -> u64) {
     let (k, n) = shard.map_or((1, 1), |s| (s.k, s.n));
@@ -155,13 +184,11 @@ pub fn run(spec: &SweepSpec, opts: RunOptions<'_>) -> Result<Results, SweepError
             (super::results::SWEEP_FILE, spec.text.as_str()),
             (super::results::BASE_FILE, base.as_str()),
         ] {
-            let path = dir.join(name);
-            crate::atomic_file::write_bytes_atomic(&path, text.as_bytes()).map_err(|e| {
-                crate::scenario::ScenarioError::Io {
-                    path: path.display().to_string(),
-                    message: e.to_string(),
-                }
-            })?;
+            write_kept_file(&dir.join(name), text.as_bytes())?;
+        }
+        if let Some(weights) = kept_weights_path(&spec.base) {
+            let text = spec.base.read_referenced(&weights)?;
+            write_kept_file(&dir.join(&weights), text.as_bytes())?;
         }
     }
     let threads = opts.threads.max(1).min(count.max(1) as usize);

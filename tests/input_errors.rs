@@ -303,3 +303,28 @@ fn recording_csv_round_trips_and_bad_csv_is_refused_with_line_and_column() {
     assert!(e.contains("line 4") && e.contains("3 values"), "{e}");
     assert!(read_csv("").is_err());
 }
+
+/// Output into a pipe that closed early (`quadsim scenarios | head -1`) ends the CLI quietly: no
+/// panic in `println!`, as with other command-line tools (SIGPIPE's default action).
+#[test]
+#[cfg(target_os = "linux")]
+fn output_into_a_closed_pipe_is_not_a_panic() {
+    use std::os::unix::process::ExitStatusExt;
+    use std::process::Stdio;
+    // `settings` prints the whole settings table (tens of kB), more than one pipe write.
+    let mut child = Command::new(env!("CARGO_BIN_EXE_quadsim"))
+        .arg("settings")
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("starts");
+    drop(child.stdout.take());
+    let out = child.wait_with_output().expect("ends");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    assert!(
+        out.status.success() || out.status.signal() == Some(13),
+        "{:?}: {stderr}",
+        out.status
+    );
+}

@@ -259,7 +259,25 @@ pub struct BenchArgs {
     /// Repetitions of each case (the best is reported).
     #[arg(long, default_value_t = 5)]
     pub repeat: u32,
+    /// Samples of the sweep case (the paper's 40 s tracking run, the plant's mass drawn per
+    /// sample), run with one thread and then with every core; 0 skips it.
+    #[arg(long, default_value_t = 100)]
+    pub sweep_samples: u64,
 }
+
+/// The sweep case of `quadsim bench`: the paper's tracking run with the plant's mass drawn, so
+/// that every sample flies a different trajectory.
+const BENCH_SWEEP: &str = r#"
+name = "bench"
+base = "paper-tracking"
+seed = 1
+
+[per_sample]
+seed = true
+
+[parameters]
+mismatch.mass = { scale = { uniform = [0.7, 1.3] } }
+"#;
 
 /// Runs a parsed command line.
 pub fn dispatch(cli: Cli) -> Result<(), CliError> {
@@ -1067,6 +1085,68 @@ fn bench(args: &BenchArgs) -> Result<(), CliError> {
             best * 1e3,
             d / best,
             d / scenario.integrator.dt / best
+        );
+    }
+    if args.sweep_samples > 0 {
+        bench_sweep(args)?;
+    }
+    Ok(())
+}
+
+/// Samples per second of a sweep of the tracking run with one thread and with every core, and the
+/// speed-up between them (no results folder: the sweep's own cost).
+fn bench_sweep(args: &BenchArgs) -> Result<(), CliError> {
+    use quadsim::sweep::{self, SweepSpec};
+    let text = format!("samples = {}\n{BENCH_SWEEP}", args.sweep_samples);
+    let spec = SweepSpec::from_toml_str(&text, "bench sweep", None)?;
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let stop = std::sync::atomic::AtomicBool::new(false);
+    println!();
+    println!(
+        "sweep: {} samples of paper-tracking (mass x U(0.7, 1.3)), best of {}",
+        spec.total(),
+        args.repeat.max(1)
+    );
+    println!(
+        "{:>8} {:>10} {:>11} {:>17} {:>20}",
+        "threads", "wall (s)", "samples/s", "samples/s/thread", "ms/sample/thread"
+    );
+    let mut walls = Vec::new();
+    let mut thread_counts = vec![1];
+    if cores > 1 {
+        thread_counts.push(cores);
+    }
+    for &threads in &thread_counts {
+        let mut best = f64::INFINITY;
+        for _ in 0..args.repeat.max(1) {
+            let start = Instant::now();
+            let results = sweep::run(
+                &spec,
+                sweep::RunOptions {
+                    threads,
+                    shard: None,
+                    stop: &stop,
+                    stop_after: None,
+                    out_dir: None,
+                    progress: &mut |_| {},
+                },
+            )?;
+            best = best.min(start.elapsed().as_secs_f64());
+            std::hint::black_box(results);
+        }
+        let rate = spec.total() as f64 / best;
+        println!(
+            "{threads:>8} {best:>10.2} {rate:>11.1} {:>17.1} {:>20.1}",
+            rate / threads as f64,
+            1e3 * best * threads as f64 / spec.total() as f64
+        );
+        walls.push(best);
+    }
+    if let [one, all] = walls[..] {
+        println!(
+            "speed-up from 1 to {cores} threads: {:.2}x; 1000 samples at this rate: {:.1} s",
+            one / all,
+            1000.0 * all / spec.total() as f64
         );
     }
     Ok(())

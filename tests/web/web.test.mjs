@@ -27,8 +27,11 @@
 //     controls: {                 // CSS pixels relative to the canvas' top-left corner
 //       play_pause: {x,y,w,h}, observers_toggle: {x,y,w,h}, reset: {x,y,w,h},
 //       copy_link: {x,y,w,h}, view_3d: {x,y,w,h}, files_menu: {x,y,w,h},
-//       download_scenario: {x,y,w,h} (while the Files menu is open, else null)
-//     }
+//       download_scenario, download_csv, upload_recording, upload_sweep: {x,y,w,h} (while the
+//       Files menu is open, else null), fly_sample: {x,y,w,h} (the sweep window's button)
+//     },
+//     loaded_recording_samples: number,   // rows of an uploaded recording CSV
+//     sweep: null|{name,rows,total,failed,selected,error}  // the sweep results window
 //   }
 //   window.__quadsim_first_frame_ms = performance.now() at the first published frame.
 //

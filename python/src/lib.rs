@@ -391,10 +391,30 @@ fn _learn_seeds<'py>(
 }
 
 /// A running simulation, stepped from Python.
-#[pyclass(name = "Simulation", module = "quadsim", unsendable)]
+/// A simulation Python holds: any Python thread may use it (one call at a time; the lock is
+/// uncontended unless two threads call at once).
+#[pyclass(name = "Simulation", module = "quadsim")]
 struct PySimulation {
-    sim: Simulation,
+    sim: std::sync::Mutex<Simulation>,
 }
+
+impl PySimulation {
+    /// The simulation (a lock poisoned by a panic in another call still guards a whole one).
+    fn sim(&self) -> std::sync::MutexGuard<'_, Simulation> {
+        self.sim
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
+    }
+
+    fn sim_mut(&mut self) -> &mut Simulation {
+        self.sim
+            .get_mut()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
+    }
+}
+
+/// `Simulation.step(n)` releases the GIL from this many steps on (about 0.1 ms of simulation).
+const DETACH_STEPS: u64 = 100;
 
 fn vec3(v: &nalgebra::Vector3<f64>) -> [f64; 3] {
     [v[0], v[1], v[2]]
@@ -407,50 +427,58 @@ impl PySimulation {
     fn new(py: Python<'_>, scenario: &Bound<'_, PyAny>) -> PyResult<Self> {
         let s = PyScenario::from_any(scenario)?;
         let sim = Simulation::new(&s).map_err(|e| sim_error(py, &e))?;
-        Ok(Self { sim })
+        Ok(Self {
+            sim: std::sync::Mutex::new(sim),
+        })
     }
 
     /// Advances `n` integration steps (the command of an external controller held over them).
-    /// Raises `DivergedError` when a limit breaks (and on every call after). It keeps the GIL
-    /// (a call is a few microseconds); `quadsim.run` and `quadsim.learn` release it.
+    /// Raises `DivergedError` when a limit breaks (and on every call after). From
+    /// `DETACH_STEPS` steps on, other Python threads run meanwhile (the GIL is released); a
+    /// shorter call keeps it, as releasing costs about as much as a step.
     #[pyo3(signature = (n = 1))]
     fn step(&mut self, py: Python<'_>, n: u64) -> PyResult<()> {
-        for _ in 0..n {
-            if let Err(e) = self.sim.step() {
-                return Err(sim_error(py, &e));
-            }
-        }
-        Ok(())
+        let sim = self.sim_mut();
+        let mut steps = move || (0..n).try_for_each(|_| sim.step());
+        let result = if n >= DETACH_STEPS {
+            py.detach(steps)
+        } else {
+            steps()
+        };
+        result.map_err(|e| sim_error(py, &e))
     }
 
-    /// Runs until simulated time `t` (s).
+    /// Runs until simulated time `t` (s), with the GIL released (other Python threads run).
     fn run_until(&mut self, py: Python<'_>, t: f64) -> PyResult<()> {
-        self.sim.run_until(t).map_err(|e| sim_error(py, &e))
+        let sim = self.sim_mut();
+        py.detach(move || sim.run_until(t))
+            .map_err(|e| sim_error(py, &e))
     }
 
     /// Simulated time, s.
     #[getter]
     fn time(&self) -> f64 {
-        self.sim.time()
+        self.sim().time()
     }
 
     /// Integration step, s.
     #[getter]
     fn dt(&self) -> f64 {
-        self.sim.dt()
+        self.sim().dt()
     }
 
     /// Whether the horizon run.duration is reached.
     #[getter]
     fn finished(&self) -> bool {
-        self.sim.finished()
+        self.sim().finished()
     }
 
     /// The rigid-body state now, shape (12,): position (m), velocity (m/s), Euler angles
     /// [phi, theta, psi] (rad), body rates [p, q, r] (rad/s); inertial frame z up.
     #[getter]
     fn state<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        let b = &self.sim.plant().body;
+        let sim = self.sim();
+        let b = &sim.plant().body;
         let mut v = [0.0; 12];
         v[..3].copy_from_slice(b.position.as_slice());
         v[3..6].copy_from_slice(b.velocity.as_slice());
@@ -462,7 +490,7 @@ impl PySimulation {
     /// The motors' effective PWM, shape (4,) (the lag state of eq. 9; zero without motor lag).
     #[getter]
     fn motors<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        PyArray1::from_slice(py, self.sim.plant().motors.as_slice())
+        PyArray1::from_slice(py, self.sim().plant().motors.as_slice())
     }
 
     /// The reference at time `t` (default: now), shape (12,): position, velocity, acceleration
@@ -470,11 +498,8 @@ impl PySimulation {
     #[pyo3(signature = (t = None))]
     fn reference<'py>(&self, py: Python<'py>, t: Option<f64>) -> Bound<'py, PyArray1<f64>> {
         use quadsim::reference::Reference;
-        let r = self
-            .sim
-            .scenario()
-            .reference
-            .sample(t.unwrap_or(self.sim.time()));
+        let sim = self.sim();
+        let r = sim.scenario().reference.sample(t.unwrap_or(sim.time()));
         let mut v = [0.0; 12];
         v[..3].copy_from_slice(&vec3(&r.position));
         v[3..6].copy_from_slice(&vec3(&r.velocity));
@@ -486,7 +511,8 @@ impl PySimulation {
     /// The last sample (the start of the last step), shape (len(columns),), in the CSV's columns.
     #[getter]
     fn latest<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let row = table::sample_row(self.sim.latest(), &self.sim.recording().channels);
+        let sim = self.sim_mut();
+        let row = table::sample_row(sim.latest(), &sim.recording().channels);
         Ok(PyArray1::from_vec(py, row))
     }
 
@@ -494,7 +520,7 @@ impl PySimulation {
     /// optional groups this run has.
     #[getter]
     fn columns(&self) -> Vec<String> {
-        table::columns_of(&self.sim.recording().channels)
+        table::columns_of(&self.sim().recording().channels)
     }
 
     /// What the sensors measure now, shape (12,) in the order of `state`, or None when the
@@ -504,7 +530,8 @@ impl PySimulation {
     /// flies on the same noisy measurements.
     #[getter]
     fn measured<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f64>>> {
-        let b = self.sim.measured()?;
+        let sim = self.sim();
+        let b = sim.measured()?;
         let mut v = [0.0; 12];
         v[..3].copy_from_slice(b.position.as_slice());
         v[3..6].copy_from_slice(b.velocity.as_slice());
@@ -540,14 +567,14 @@ impl PySimulation {
         };
         cmd.attitude_ref = attitude_ref.map(nalgebra::Vector3::from);
         cmd.body_rates_ref = body_rates_ref.map(nalgebra::Vector3::from);
-        self.sim
+        self.sim_mut()
             .set_external_command(cmd)
             .map_err(|e| command_error(py, &e))
     }
 
     /// The metrics so far (as `quadsim run --metrics` writes them), JSON text.
     fn _metrics_json(&self) -> String {
-        quadsim::export::metrics_json(&self.sim.metrics())
+        quadsim::export::metrics_json(&self.sim().metrics())
     }
 
     /// The recording so far: column names and a (samples, columns) float64 array.
@@ -555,14 +582,14 @@ impl PySimulation {
         &self,
         py: Python<'py>,
     ) -> PyResult<(Vec<String>, Bound<'py, PyArray2<f64>>)> {
-        let t = table::recording_table(self.sim.recording());
+        let t = table::recording_table(self.sim().recording());
         let data = recording_parts(py, t.columns.clone(), t.rows, t.data)?;
         Ok((t.columns, data))
     }
 
     /// The critic weights now (`{"w_c1": [...], "w_c2": [...], ...}`), or None without critics.
     fn _weights_json(&self) -> Option<String> {
-        self.sim
+        self.sim()
             .weights()
             .and_then(|w| serde_json::to_string_pretty(&w).ok())
     }
@@ -571,16 +598,17 @@ impl PySimulation {
     #[getter]
     fn scenario(&self) -> PyScenario {
         PyScenario {
-            inner: self.sim.scenario().clone(),
+            inner: self.sim().scenario().clone(),
         }
     }
 
     fn __repr__(&self) -> String {
+        let sim = self.sim();
         format!(
             "Simulation({:?}, {}, t = {:.3} s)",
-            self.sim.scenario().name,
-            self.sim.controller_name(),
-            self.sim.time()
+            sim.scenario().name,
+            sim.controller_name(),
+            sim.time()
         )
     }
 }

@@ -200,3 +200,38 @@ def test_scenarios_pickle():
 
     s = quadsim.Scenario("windy-helix")
     assert pickle.loads(pickle.dumps(s)) == s
+
+
+def test_long_steps_let_other_python_threads_run():
+    """Simulation.step(n) releases the GIL for long calls (run_until too), and a Simulation made
+    in one thread steps in another: this thread keeps running (timestamps without a long gap)
+    while another one steps the simulation for about half a second."""
+    import threading
+    import time
+
+    s = quadsim.Scenario("paper-tracking")
+    s["run.duration"] = 1200.0
+    for call in (lambda sim: sim.step(500_000), lambda sim: sim.run_until(1000.0)):
+        sim = quadsim.Simulation(s)
+        span = []
+        done = threading.Event()
+
+        def worker():
+            t0 = time.perf_counter()
+            call(sim)
+            span.extend([t0, time.perf_counter()])
+            done.set()
+
+        stamps = []
+        t = threading.Thread(target=worker)
+        t.start()
+        while not done.is_set():
+            stamps.append(time.perf_counter())
+            time.sleep(0.001)
+        t.join()
+        assert sim.time > 499.0
+        t0, t1 = span
+        inside = [t0] + [x for x in stamps if t0 < x < t1] + [t1]
+        longest_gap = max(b - a for a, b in zip(inside, inside[1:]))
+        # Holding the GIL, the call would leave one gap as long as itself.
+        assert longest_gap < 0.5 * (t1 - t0), (longest_gap, t1 - t0)

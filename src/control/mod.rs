@@ -131,8 +131,10 @@ pub struct ControlOutput {
     pub telemetry: ControlTelemetry,
 }
 
-/// A trajectory-tracking controller: the template every controller fulfils.
-pub trait Controller {
+/// A trajectory-tracking controller: the template every controller fulfils. `Send`, so that a
+/// simulation moves between threads (a sweep's workers, a Python `Simulation` stepped by any
+/// thread with the GIL released).
+pub trait Controller: Send {
     /// Short name for tables and legends.
     fn name(&self) -> &str;
     /// The disturbance observers of a controller that carries them as an option (the baselines,

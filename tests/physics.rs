@@ -342,3 +342,66 @@ fn critic_basis_gradients_match_finite_differences() {
         }
     }
 }
+
+/// The built-in `strong-disturbance` (twice the paper's coefficients) stays within what the
+/// rotors can do: at hover thrust the PWM that cancels its torque lies in [0, 1] at every instant
+/// of the 40 s run. With the coefficients tripled the torque is out of reach, whatever the
+/// thrust, for part of the run from about t = 1.2 s: no controller can then keep the attitude
+/// (docs/paper.md §11.2). The rotors' wrench is eq. 11 written out here and solved by LU; the
+/// disturbance torque is the paper's (Section 5) from the scenario's coefficients.
+#[test]
+fn the_strong_disturbance_stays_within_the_rotors_authority() {
+    let s = Scenario::builtin("strong-disturbance").expect("built-in");
+    let quadsim::disturbance::DisturbanceSpec::Paper(d) = &s.disturbance else {
+        panic!("strong-disturbance uses the paper's disturbance");
+    };
+    let v = &s.vehicle;
+    let (kt, ko, l) = (v.k_t, v.k_o, v.arm_length);
+    #[rustfmt::skip]
+    let mixer = nalgebra::Matrix4::new(
+        kt,     kt,     kt,      kt,
+        0.0,    kt * l, 0.0,     -kt * l,
+        kt * l, 0.0,    -kt * l, 0.0,
+        ko,     -ko,    ko,      -ko,
+    );
+    let lu = mixer.lu();
+    let torque_of = |scale: f64, t: f64| {
+        let (ba, aa) = (d.torque_bias, d.torque_amplitude);
+        let (s1, c1, sh) = (t.sin(), t.cos(), (0.5 * t).sin());
+        Vector3::new(
+            ba[0] + aa * (s1 + sh),
+            ba[1] + aa * (c1 + sh),
+            ba[2] + aa * s1 * sh,
+        ) * scale
+    };
+    let hover = v.mass * v.gravity;
+    let (mut lowest, mut highest) = (f64::INFINITY, f64::NEG_INFINITY);
+    let mut out_of_reach = Vec::new();
+    for k in 0..=40_000 {
+        let t = k as f64 * 1e-3;
+        let tau = -torque_of(1.0, t);
+        let pwm = lu
+            .solve(&Vector4::new(hover, tau[0], tau[1], tau[2]))
+            .expect("eq. 11 is invertible");
+        lowest = lowest.min(pwm.min());
+        highest = highest.max(pwm.max());
+        // Tripled: with the roll and pitch torques fixed (p2 - p4 and p1 - p3), the largest yaw
+        // torque any thrust allows is k_o (2 - |p1 - p3| - |p2 - p4|) (rotors 1 and 3 at the top
+        // of their range, 2 and 4 at the bottom).
+        let tau3 = -torque_of(1.5, t);
+        let (d13, d24) = (tau3[1] / (kt * l), tau3[0] / (kt * l));
+        if tau3[2].abs() > ko * (2.0 - d13.abs() - d24.abs()) {
+            out_of_reach.push(t);
+        }
+    }
+    assert!(
+        lowest > 0.0 && highest < 1.0,
+        "PWM to cancel the torque at hover: {lowest:.3} to {highest:.3}"
+    );
+    let first = out_of_reach.first().copied().expect("tripled is out of reach");
+    assert!(
+        (1.0..1.5).contains(&first) && out_of_reach.len() > 2_000,
+        "tripled: out of reach from t = {first} s for {} ms",
+        out_of_reach.len()
+    );
+}

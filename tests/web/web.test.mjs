@@ -232,8 +232,8 @@ test('every built-in scenario gives the native metrics, bit for bit', { timeout:
       try {
         execFileSync(process.env.QUADSIM_BIN, ['run', '--quiet', '--url', link, '--metrics', out], { stdio: 'pipe' });
       } catch (e) {
-        // A scenario that diverges within the 3 s (strong-disturbance) stops with a diagnostic
-        // and writes no metrics: nothing to compare.
+        // A scenario that diverges within the 3 s stops with a diagnostic and writes no metrics:
+        // nothing to compare (no built-in does today).
         if (!String(e.stderr).includes('diverged at')) throw e;
         t.diagnostic(`${name}: diverges natively within 3 s, not compared`);
         continue;

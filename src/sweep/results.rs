@@ -475,113 +475,54 @@ impl Results {
             let required = matches!(col, Col::Index | Col::Group | Col::Failed);
             let def: Vec<i16> = cells.iter().map(|c| i16::from(*c != Cell::Null)).collect();
             let def = (!required).then_some(def.as_slice());
-            match col {
-                Col::Index => {
-                    let v: Vec<i64> = cells
-                        .iter()
-                        .filter_map(|c| {
-                            if let Cell::Integer(i) = c {
-                                Some(*i)
-                            } else {
-                                None
-                            }
-                        })
-                        .collect();
-                    w.typed::<Int64Type>().write_batch(&v, def, None)?;
-                }
-                Col::Failed => {
-                    let v: Vec<bool> = cells
-                        .iter()
-                        .filter_map(|c| {
-                            if let Cell::Bool(b) = c {
-                                Some(*b)
-                            } else {
-                                None
-                            }
-                        })
-                        .collect();
-                    w.typed::<BoolType>().write_batch(&v, def, None)?;
-                }
-                Col::Group | Col::Failure => {
-                    let v: Vec<ByteArray> = cells
-                        .iter()
-                        .filter_map(|c| {
-                            if let Cell::Text(t) = c {
-                                Some(ByteArray::from(t.as_str()))
-                            } else {
-                                None
-                            }
-                        })
-                        .collect();
-                    w.typed::<ByteArrayType>().write_batch(&v, def, None)?;
-                }
-                Col::Metric(_) => {
+            let kind = match col {
+                Col::Index => ColumnKind::Integer,
+                Col::Group | Col::Failure => ColumnKind::Text,
+                Col::Failed => ColumnKind::Bool,
+                Col::Metric(_) => ColumnKind::Float,
+                Col::Param(p) => self.meta.columns[p].kind,
+            };
+            match kind {
+                ColumnKind::Float => {
                     let v: Vec<f64> = cells
                         .iter()
-                        .filter_map(|c| {
-                            if let Cell::Float(x) = c {
-                                Some(*x)
-                            } else {
-                                None
-                            }
+                        .filter_map(|c| match c {
+                            Cell::Float(x) => Some(*x),
+                            _ => None,
                         })
                         .collect();
                     w.typed::<DoubleType>().write_batch(&v, def, None)?;
                 }
-                Col::Param(p) => match self.meta.columns[p].kind {
-                    ColumnKind::Float => {
-                        let v: Vec<f64> = cells
-                            .iter()
-                            .filter_map(|c| {
-                                if let Cell::Float(x) = c {
-                                    Some(*x)
-                                } else {
-                                    None
-                                }
-                            })
-                            .collect();
-                        w.typed::<DoubleType>().write_batch(&v, def, None)?;
-                    }
-                    ColumnKind::Integer => {
-                        let v: Vec<i64> = cells
-                            .iter()
-                            .filter_map(|c| {
-                                if let Cell::Integer(i) = c {
-                                    Some(*i)
-                                } else {
-                                    None
-                                }
-                            })
-                            .collect();
-                        w.typed::<Int64Type>().write_batch(&v, def, None)?;
-                    }
-                    ColumnKind::Bool => {
-                        let v: Vec<bool> = cells
-                            .iter()
-                            .filter_map(|c| {
-                                if let Cell::Bool(b) = c {
-                                    Some(*b)
-                                } else {
-                                    None
-                                }
-                            })
-                            .collect();
-                        w.typed::<BoolType>().write_batch(&v, def, None)?;
-                    }
-                    ColumnKind::Text => {
-                        let v: Vec<ByteArray> = cells
-                            .iter()
-                            .filter_map(|c| {
-                                if let Cell::Text(t) = c {
-                                    Some(ByteArray::from(t.as_str()))
-                                } else {
-                                    None
-                                }
-                            })
-                            .collect();
-                        w.typed::<ByteArrayType>().write_batch(&v, def, None)?;
-                    }
-                },
+                ColumnKind::Integer => {
+                    let v: Vec<i64> = cells
+                        .iter()
+                        .filter_map(|c| match c {
+                            Cell::Integer(i) => Some(*i),
+                            _ => None,
+                        })
+                        .collect();
+                    w.typed::<Int64Type>().write_batch(&v, def, None)?;
+                }
+                ColumnKind::Bool => {
+                    let v: Vec<bool> = cells
+                        .iter()
+                        .filter_map(|c| match c {
+                            Cell::Bool(b) => Some(*b),
+                            _ => None,
+                        })
+                        .collect();
+                    w.typed::<BoolType>().write_batch(&v, def, None)?;
+                }
+                ColumnKind::Text => {
+                    let v: Vec<ByteArray> = cells
+                        .iter()
+                        .filter_map(|c| match c {
+                            Cell::Text(t) => Some(ByteArray::from(t.as_str())),
+                            _ => None,
+                        })
+                        .collect();
+                    w.typed::<ByteArrayType>().write_batch(&v, def, None)?;
+                }
             }
             w.close()?;
         }

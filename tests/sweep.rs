@@ -594,16 +594,23 @@ fn the_built_in_sweeps_load() {
     }
 }
 
-/// pandas and polars read the Parquet file and find the CSV's values (skipped without a Python
-/// that has them: set QUADSIM_PYTHON, or create /tmp/sweep-venv as docs/sweep.md says).
+/// pandas and polars read the Parquet file and find the CSV's values. The Python is
+/// QUADSIM_PYTHON, else the venv `.ci/run` makes (`~/.cache/quadsim-py-venv`); without pandas,
+/// pyarrow and polars there the test is skipped, unless QUADSIM_REQUIRE_PYTHON is set (CI).
 #[test]
 fn pandas_and_polars_read_the_parquet_file() {
-    let python =
-        std::env::var("QUADSIM_PYTHON").unwrap_or_else(|_| "/tmp/sweep-venv/bin/python3".into());
+    let python = std::env::var("QUADSIM_PYTHON").unwrap_or_else(|_| {
+        let home = std::env::var("HOME").unwrap_or_default();
+        format!("{home}/.cache/quadsim-py-venv/bin/python")
+    });
     let has = Command::new(&python)
         .args(["-c", "import pandas, pyarrow, polars"])
         .output();
     if !has.is_ok_and(|o| o.status.success()) {
+        assert!(
+            std::env::var_os("QUADSIM_REQUIRE_PYTHON").is_none(),
+            "QUADSIM_REQUIRE_PYTHON is set but {python} lacks pandas, pyarrow or polars"
+        );
         eprintln!("skipped: no Python with pandas, pyarrow and polars at {python}");
         return;
     }

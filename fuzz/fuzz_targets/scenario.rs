@@ -6,7 +6,9 @@
 use libfuzzer_sys::fuzz_target;
 use quadsim::export::{metrics_json, write_csv};
 use quadsim::scenario::Scenario;
-use quadsim::sim::{SimError, Simulation};
+use quadsim::sim::Simulation;
+
+mod common;
 
 /// Steps per input: enough to pass the first controller sample, the first recorded samples and
 /// the observers' first updates, few enough that one input takes milliseconds whatever its
@@ -34,18 +36,8 @@ fuzz_target!(|data: &[u8]| {
     let Ok(mut sim) = Simulation::new(&scenario) else {
         return;
     };
-    for _ in 0..MAX_STEPS {
-        if sim.finished() {
-            break;
-        }
-        match sim.step() {
-            Ok(()) => {}
-            Err(SimError::Diverged { t, .. }) => {
-                assert!(t.is_finite(), "divergence at a non-finite time");
-                return;
-            }
-            Err(e) => panic!("a step failed without a divergence: {e}"),
-        }
+    if common::fly(&mut sim, MAX_STEPS) {
+        return;
     }
     let mut csv = Vec::new();
     write_csv(sim.recording(), &mut csv).expect("writing to memory");

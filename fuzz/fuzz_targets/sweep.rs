@@ -7,8 +7,10 @@
 
 use libfuzzer_sys::fuzz_target;
 use quadsim::scenario::Scenario;
-use quadsim::sim::{SimError, Simulation};
+use quadsim::sim::Simulation;
 use quadsim::sweep::{Sampler, SweepSpec};
+
+mod common;
 
 /// Steps of the first drawn sample: past the first controller sample and recorded samples.
 const MAX_STEPS: usize = 100;
@@ -49,18 +51,6 @@ fuzz_target!(|data: &[u8]| {
         let Ok(mut sim) = Simulation::new(&drawn.scenario) else {
             continue;
         };
-        for _ in 0..MAX_STEPS {
-            if sim.finished() {
-                break;
-            }
-            match sim.step() {
-                Ok(()) => {}
-                Err(SimError::Diverged { t, .. }) => {
-                    assert!(t.is_finite(), "divergence at a non-finite time");
-                    break;
-                }
-                Err(e) => panic!("a step failed without a divergence: {e}"),
-            }
-        }
+        common::fly(&mut sim, MAX_STEPS);
     }
 });

@@ -398,7 +398,10 @@ fn the_strong_disturbance_stays_within_the_rotors_authority() {
         lowest > 0.0 && highest < 1.0,
         "PWM to cancel the torque at hover: {lowest:.3} to {highest:.3}"
     );
-    let first = out_of_reach.first().copied().expect("tripled is out of reach");
+    let first = out_of_reach
+        .first()
+        .copied()
+        .expect("tripled is out of reach");
     assert!(
         (1.0..1.5).contains(&first) && out_of_reach.len() > 2_000,
         "tripled: out of reach from t = {first} s for {} ms",

@@ -20,6 +20,9 @@ use crate::telemetry::{ATTITUDE_BASIS_LEN, Channels, Recording, Sample};
 pub struct PlotOptions<'a> {
     /// Riccati-optimal position critic weights W_c1*, drawn as dashed horizontal targets.
     pub w_c1_optimal: Option<[f64; 9]>,
+    /// The attitude critic's Riccati weights W_c2* (small-angle linearisation), for the distance
+    /// plot.
+    pub w_c2_optimal: Option<[f64; crate::telemetry::ATTITUDE_BASIS_LEN]>,
     /// Which attitude critic weights W_c2 to draw (indices past the end are ignored).
     pub w_c2_indices: Vec<usize>,
     /// A second run drawn dashed.
@@ -48,6 +51,7 @@ impl Default for PlotOptions<'_> {
     fn default() -> Self {
         Self {
             w_c1_optimal: None,
+            w_c2_optimal: None,
             w_c2_indices: (0..6).collect(),
             ghost: None,
             cursor_t: None,
@@ -1112,7 +1116,7 @@ pub fn critic_weight_distance_plot_ui(ui: &mut egui::Ui, rec: &Recording, opts: 
         ui.weak("no Riccati target for this controller");
         return;
     };
-    let signals = vec![
+    let mut signals = vec![
         solid("|W_c1 − W_c1*| / |W_c1*|", 0, move |s: &Sample| {
             s.critics
                 .and_then(|c| relative_distance(&c.w_c1, &target))
@@ -1120,9 +1124,24 @@ pub fn critic_weight_distance_plot_ui(ui: &mut egui::Ui, rec: &Recording, opts: 
         })
         .unit(""),
     ];
+    // W_c2 against the small-angle Riccati weights (0, so not drawn, while it keeps them).
+    if let Some(target_2) = opts.w_c2_optimal {
+        signals.push(
+            solid("|W_c2 − W_c2*| / |W_c2*|", 1, move |s: &Sample| {
+                s.critics
+                    .and_then(|c| relative_distance(&c.w_c2, &target_2))
+                    .unwrap_or(f64::NAN)
+            })
+            .unit(""),
+        );
+    }
     let spec = PlotSpec {
         id: "w_c1_distance",
-        title: "Distance to the Riccati weights |W_c1 − W_c1*| / |W_c1*|",
+        title: if opts.w_c2_optimal.is_some() {
+            "Distance to the Riccati weights |W − W*| / |W*|"
+        } else {
+            "Distance to the Riccati weights |W_c1 − W_c1*| / |W_c1*|"
+        },
         quantity: "distance",
         unit: "",
         scale: YScale::Log10,

@@ -1353,3 +1353,53 @@ mismatch.mass = { scale = { uniform = [0.8, 1.2] } }
         "shown in the window"
     );
 }
+
+/// The distance plot draws W_c2's distance to the attitude critic's small-angle Riccati weights
+/// beside W_c1's: in `attitude-learning` (W_c2 from half the Riccati weights, learning), hovering
+/// it reads the distance this test computes from the recorded weights and the Riccati solution.
+#[test]
+fn the_distance_plot_shows_w_c2_against_its_riccati_weights() {
+    use quadsim::control::adp::attitude_riccati_weights;
+    let mut h = app("attitude-learning");
+    h.state_mut().state.run_to(5.0);
+    h.run_steps(3);
+    let name = "|W_c2 − W_c2*| / |W_c2*|";
+    let s = &h.state().state.scenario;
+    let adp = s.controller.adp().expect("the ADP controller");
+    let target = attitude_riccati_weights(&s.vehicle, &adp.attitude_critic).expect("Riccati W_c2");
+    let title = h
+        .get_by_label_contains("Distance to the Riccati weights")
+        .rect();
+    h.hover_at(egui::pos2(title.left() + 120.0, title.bottom() + 25.0));
+    h.run_steps(2);
+    let header = h
+        .query_by_label_contains("at t = ")
+        .expect("a readout while hovering the distance plot")
+        .accesskit_node()
+        .value()
+        .unwrap_or_default();
+    let t: f64 = header
+        .trim_start_matches("at t = ")
+        .trim_end_matches(" s")
+        .parse()
+        .expect("a time");
+    let rec = h.state().state.sim.recording();
+    let sample = rec
+        .samples
+        .iter()
+        .min_by(|a, b| (a.t - t).abs().total_cmp(&(b.t - t).abs()))
+        .expect("a sample");
+    let w = sample.critics.expect("critic weights recorded").w_c2;
+    let diff: f64 = w.iter().zip(&target).map(|(a, b)| (a - b) * (a - b)).sum();
+    let norm: f64 = target.iter().map(|b| b * b).sum();
+    let distance = (diff / norm).sqrt();
+    // Started at half the Riccati weights: about 0.5, moving as W_c2 learns.
+    assert!(distance > 0.05 && distance < 5.0, "{distance}");
+    let value = quadsim::plots::readout_value_text(Some(distance), "");
+    assert!(h.query_by_label(name).is_some(), "{name} in the readout");
+    assert!(
+        h.query_by_label(&value).is_some(),
+        "{name} = {value} at t = {} in the readout",
+        sample.t
+    );
+}

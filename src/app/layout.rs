@@ -264,6 +264,7 @@ fn plot_options(state: &AppState, height: f32, width_px: f32) -> PlotOptions<'_>
         .then(|| span / f64::from(width_px.max(1.0)));
     PlotOptions {
         w_c1_optimal: state.sim.riccati_w_c1(),
+        w_c2_optimal: state.sim.riccati_w_c2(),
         ghost: state.comparison_recording(),
         cursor_t: Some(state.view_time()),
         time_step,

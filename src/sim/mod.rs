@@ -107,6 +107,13 @@ fn riccati_w_c1(scenario: &Scenario) -> Option<[f64; 9]> {
     position_riccati_weights(&scenario.vehicle, &adp.position_critic)
 }
 
+/// The Riccati W_c2 of the small-angle attitude error for the scenario's Q_2, R_2 (the
+/// linearisation's optimum: the quadratic terms; the higher-order terms' target is 0).
+fn riccati_w_c2(scenario: &Scenario) -> Option<[f64; crate::telemetry::ATTITUDE_BASIS_LEN]> {
+    let adp = scenario.controller.adp()?;
+    crate::control::adp::attitude_riccati_weights(&scenario.vehicle, &adp.attitude_critic)
+}
+
 /// The wind the plant feels through its air-relative velocity, or `None` when it feels none
 /// (calm air and no quadratic drag).
 fn air_relative_wind(scenario: &Scenario) -> Option<WindField> {
@@ -148,6 +155,7 @@ pub struct Simulation {
     latest: Sample,
     metrics: MetricsAccumulator,
     riccati_w_c1: Option<[f64; 9]>,
+    riccati_w_c2: Option<[f64; crate::telemetry::ATTITUDE_BASIS_LEN]>,
     memo: ExogenousMemo,
     /// The reference and disturbance tabulated at this run's instants (a sweep's samples share
     /// one): the same values, looked up instead of computed.
@@ -243,6 +251,7 @@ impl Simulation {
                 scenario.run.estimation_start(),
             ),
             riccati_w_c1: riccati_w_c1(scenario),
+            riccati_w_c2: riccati_w_c2(scenario),
             memo: ExogenousMemo::default(),
             table: None,
             wind: air_relative_wind(scenario),
@@ -355,6 +364,12 @@ impl Simulation {
     /// The Riccati-optimal W_c1 of the scenario's Q_1, R_1 (the target the learning should reach).
     pub fn riccati_w_c1(&self) -> Option<[f64; 9]> {
         self.riccati_w_c1
+    }
+
+    /// The Riccati W_c2 of the small-angle attitude error for the scenario's Q_2, R_2 (the
+    /// attitude critic's target near hover; [`crate::control::adp::attitude_riccati_weights`]).
+    pub fn riccati_w_c2(&self) -> Option<[f64; crate::telemetry::ATTITUDE_BASIS_LEN]> {
+        self.riccati_w_c2
     }
 
     /// The current critic weights, for a controller that has critics.
@@ -473,6 +488,7 @@ impl Simulation {
                 .map(|r| ((1.0 / (r * self.dt)).round() as u64).max(1));
         }
         self.riccati_w_c1 = riccati_w_c1(scenario);
+        self.riccati_w_c2 = riccati_w_c2(scenario);
         self.memo = ExogenousMemo::default();
         self.table = None;
         // The steady wind and the gusts apply now; the turbulence runs on as it was (its settings

@@ -37,6 +37,9 @@
 //!   },
 //!   loaded_recording_samples: 0,      // rows of an opened recording CSV
 //!   sweep: null | { name, rows, total, failed, selected, error },  // the sweep results window
+//!   layout: { maximized: null | "Weights",  // the docked panes, by title: the maximised one,
+//!             panes: { "3D view": {x, y, w, h}, ... },       // each shown one's rectangle
+//!             maximize_buttons: { "Weights": {...}, ... } }, // and its maximise/restore button
 //! }
 //! ```
 
@@ -95,6 +98,17 @@ pub struct PublishedControls {
     pub fly_sample: Option<CssRect>,
 }
 
+/// The docked panes.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct PublishedLayout {
+    /// The maximised pane's title, if one is.
+    pub maximized: Option<String>,
+    /// Each shown pane's rectangle, by title.
+    pub panes: BTreeMap<String, CssRect>,
+    /// Each shown pane's maximise (or, maximised, restore) button, by the pane's title.
+    pub maximize_buttons: BTreeMap<String, CssRect>,
+}
+
 /// The sweep results window, while open.
 #[derive(Clone, Debug, Default, PartialEq, Serialize)]
 pub struct PublishedSweep {
@@ -150,6 +164,8 @@ pub struct PublishedState {
     pub loaded_recording_samples: usize,
     /// The sweep results window, while open.
     pub sweep: Option<PublishedSweep>,
+    /// The docked panes.
+    pub layout: PublishedLayout,
 }
 
 impl PublishedState {

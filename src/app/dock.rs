@@ -215,6 +215,8 @@ pub struct Dock {
     maximized: Option<Pane>,
     /// Each shown pane's rectangle in the last frame (points).
     pane_rects: Vec<(Pane, egui::Rect)>,
+    /// Each shown pane's maximise (or restore) button in the last frame (points).
+    button_rects: Vec<(Pane, egui::Rect)>,
 }
 
 impl Default for Dock {
@@ -235,6 +237,7 @@ impl Dock {
             tree,
             maximized: None,
             pane_rects: Vec::new(),
+            button_rects: Vec::new(),
         }
     }
 
@@ -296,6 +299,16 @@ impl Dock {
             .map(|(_, r)| *r)
     }
 
+    /// The panes shown in the last frame with their rectangles (points).
+    pub fn shown_panes(&self) -> &[(Pane, egui::Rect)] {
+        &self.pane_rects
+    }
+
+    /// The maximise (or restore) buttons shown in the last frame, by pane (points).
+    pub fn maximize_buttons(&self) -> &[(Pane, egui::Rect)] {
+        &self.button_rects
+    }
+
     /// Draws the panes into `ui` (all of its remaining space).
     pub fn ui(
         &mut self,
@@ -339,6 +352,7 @@ impl Dock {
             maximized: self.maximized,
             toggle: None,
             shown: Vec::new(),
+            buttons: Vec::new(),
         };
         match self.maximized {
             Some(pane) => {
@@ -349,8 +363,14 @@ impl Dock {
             }
             None => self.tree.ui(&mut behavior, ui),
         }
-        let PaneBehavior { toggle, shown, .. } = behavior;
+        let PaneBehavior {
+            toggle,
+            shown,
+            buttons,
+            ..
+        } = behavior;
         self.pane_rects = shown;
+        self.button_rects = buttons;
         if escape {
             self.maximized = None;
         } else if let Some(p) = toggle {
@@ -374,6 +394,8 @@ struct PaneBehavior<'a> {
     toggle: Option<Pane>,
     /// The panes drawn this frame and their rectangles.
     shown: Vec<(Pane, egui::Rect)>,
+    /// The maximise (or restore) buttons drawn this frame.
+    buttons: Vec<(Pane, egui::Rect)>,
 }
 
 impl Behavior<Pane> for PaneBehavior<'_> {
@@ -450,6 +472,7 @@ impl Behavior<Pane> for PaneBehavior<'_> {
             .add(egui::Button::new(RichText::new(icon).size(14.0)).frame(false))
             .on_hover_text(tip);
         icons::name_widget(&r, &format!("{name} {}", pane.title()));
+        self.buttons.push((pane, r.rect));
         if r.clicked() {
             self.toggle = Some(pane);
         }

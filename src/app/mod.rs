@@ -261,6 +261,18 @@ impl QuadsimApp {
                 fly_sample: rect(self.sweep.fly_button),
             },
             sweep: self.sweep.published(),
+            layout: {
+                let by_title = |list: &[(Pane, egui::Rect)]| {
+                    list.iter()
+                        .filter_map(|(p, r)| Some((p.title().to_string(), rect(Some(*r))?)))
+                        .collect()
+                };
+                crate::web_state::PublishedLayout {
+                    maximized: self.dock.maximized().map(|p| p.title().to_string()),
+                    panes: by_title(self.dock.shown_panes()),
+                    maximize_buttons: by_title(self.dock.maximize_buttons()),
+                }
+            },
             loaded_recording_samples: s.loaded_recording.as_ref().map_or(0, |(_, r)| r.len()),
             ..Default::default()
         };

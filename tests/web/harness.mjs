@@ -128,7 +128,11 @@ export async function waitFrames(page, n = 2) {
 /** Clicks the centre of a published control rectangle (CSS pixels relative to the canvas). */
 export async function clickControl(page, name) {
   const s = await waitForState(page, (s, n) => s.controls && s.controls[n] && s.controls[n].w > 0, name);
-  const r = s.controls[name];
+  await clickRect(page, s.controls[name]);
+}
+
+/** Clicks the centre of a rectangle `r` (CSS pixels relative to the canvas, as published). */
+export async function clickRect(page, r) {
   const canvas = await page.locator('#quadsim_canvas').boundingBox();
   const x = canvas.x + r.x + r.w / 2;
   const y = canvas.y + r.y + r.h / 2;

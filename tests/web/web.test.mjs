@@ -31,7 +31,8 @@
 //       Files menu is open, else null), fly_sample: {x,y,w,h} (the sweep window's button)
 //     },
 //     loaded_recording_samples: number,   // rows of an uploaded recording CSV
-//     sweep: null|{name,rows,total,failed,selected,error}  // the sweep results window
+//     sweep: null|{name,rows,total,failed,selected,error}, // the sweep results window
+//     layout: {maximized: null|title, panes: {title: {x,y,w,h}}, maximize_buttons: {title: {x,y,w,h}}}
 //   }
 //   window.__quadsim_first_frame_ms = performance.now() at the first published frame.
 //
@@ -49,7 +50,7 @@ import os from 'node:os';
 import path from 'node:path';
 import {
   startStaticServer, launchBrowser, openPage, state, waitForState, waitFrames, clickControl,
-  scenarioFromLink, linkForScenario, countColours,
+  clickRect, scenarioFromLink, linkForScenario, countColours,
 } from './harness.mjs';
 
 const ERR_BOUND = Number(process.env.QUADSIM_ERR_BOUND ?? 0.06);
@@ -343,6 +344,26 @@ test('Files > Open sweep results shows an uploaded results folder and flies a sa
     assert.equal(scenarioFromLink(flown.link), expected, 'the app runs what `quadsim sweep --sample 0 --print` prints');
   });
   fs.rmSync(dir, { recursive: true, force: true });
+});
+
+test('the panes dock in the browser too: one maximises and Escape restores the layout', { timeout: LONG }, async () => {
+  await withPage(`${server.url}?webgl`, async (page) => {
+    await page.setViewportSize({ width: 1280, height: 800 });
+    const s = await waitForState(page, (s) => s.frame > 2 && s.layout.maximize_buttons.Weights);
+    const shown = Object.keys(s.layout.panes).sort();
+    for (const title of ['3D view', 'Tuning', 'Metrics', 'Weights']) {
+      assert.ok(shown.includes(title), `${title} shown: ${shown}`);
+    }
+    assert.equal(s.layout.maximized, null);
+    await clickRect(page, s.layout.maximize_buttons.Weights);
+    const m = await waitForState(page, (s) => s.layout.maximized === 'Weights');
+    assert.deepEqual(Object.keys(m.layout.panes), ['Weights'], 'the maximised pane alone');
+    const canvas = await page.locator('#quadsim_canvas').boundingBox();
+    assert.ok(m.layout.panes.Weights.w > 0.9 * canvas.width, `it fills the width: ${JSON.stringify(m.layout.panes.Weights)}`);
+    await page.keyboard.press('Escape');
+    const back = await waitForState(page, (s) => s.layout.maximized === null);
+    assert.deepEqual(Object.keys(back.layout.panes).sort(), shown, 'every pane back');
+  });
 });
 
 for (const [what, query] of [

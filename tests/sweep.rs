@@ -724,4 +724,42 @@ fn a_base_scenarios_weights_file_travels_with_its_results_folder() {
         let mut sim = Simulation::new(&scenario).expect("flies");
         sim.run_to_end(|_| {}).expect("runs");
     }
+
+    // Uploaded (the browser: no file system), the weights file comes with the folder's files and
+    // is written into the flown scenario as explicit initial weights: the same flight, bit for bit.
+    let mut files: Vec<(String, String)> = ["results.csv", "sweep.json", "sweep.toml", "base.toml"]
+        .iter()
+        .map(|f| {
+            let text = String::from_utf8(read(&whole, f)).expect("text");
+            (f.to_string(), text)
+        })
+        .collect();
+    let from_disk = quadsim::sweep::folder::OpenedSweep::open_dir(&whole)
+        .expect("opens")
+        .scenario_of(2)
+        .expect("sample 2");
+    let without = quadsim::sweep::folder::OpenedSweep::from_files("upload", &files, None)
+        .expect("opens")
+        .scenario_of(2)
+        .expect("sample 2");
+    let e = Simulation::new(&without)
+        .err()
+        .expect("no weights file to load");
+    assert!(e.to_string().contains("w/learned.json"), "{e}");
+    files.push(("learned.json".into(), weights_text.clone()));
+    let uploaded = quadsim::sweep::folder::OpenedSweep::from_files("upload", &files, None)
+        .expect("opens")
+        .scenario_of(2)
+        .expect("sample 2");
+    let adp = uploaded.controller.adp().expect("adp");
+    assert_eq!(adp.weights_file, None);
+    assert_eq!(
+        adp.position_critic.initial_weights,
+        quadsim::control::adp::WeightInit::Values(expected.w_c1.clone())
+    );
+    assert_eq!(
+        debug_metrics(&uploaded, true),
+        debug_metrics(&from_disk, true),
+        "the uploaded sample flies as the folder's"
+    );
 }

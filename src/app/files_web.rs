@@ -185,7 +185,7 @@ impl WebFiles {
         }
         let r = ui.button("Open sweep results…").on_hover_text(
             "pick the files of a `quadsim sweep` results folder together: results.csv, \
-             sweep.json, sweep.toml and base.toml",
+             sweep.json, sweep.toml and base.toml (and the base's weights file, if any)",
         );
         rects.upload_sweep = Some(r.rect);
         if r.clicked() {

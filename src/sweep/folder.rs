@@ -28,6 +28,9 @@ pub struct OpenedSweep {
     /// Set when the sweep file and base scenario found are not those that produced the rows
     /// (their fingerprint differs from `sweep.json`'s): a flown sample may differ from its row.
     pub warning: Option<String>,
+    /// An upload's other files by name (the base scenario's own weights file, say): with no
+    /// file system to find it in, [`Self::scenario_of`] takes the weights from here.
+    pub attachments: Vec<(String, String)>,
 }
 
 fn missing(origin: &str, name: &str) -> ScenarioError {
@@ -107,12 +110,22 @@ impl OpenedSweep {
                 dir,
             ),
         };
+        let known = [META_FILE, CSV_FILE, SWEEP_FILE, BASE_FILE];
+        let attachments = match dir {
+            Some(_) => Vec::new(),
+            None => files
+                .iter()
+                .filter(|(n, _)| !known.contains(&n.as_str()))
+                .cloned()
+                .collect(),
+        };
         Ok(Self {
             origin: origin.to_string(),
             results,
             summary,
             spec,
             warning,
+            attachments,
         })
     }
 
@@ -160,6 +173,9 @@ impl OpenedSweep {
     }
 
     /// The full scenario of sample `index`, as `quadsim sweep FILE --sample INDEX --print` gives it.
+    /// Uploaded: a weights file the scenario names (not a built-in one) that came with the upload,
+    /// matched by file name, is written into the scenario as both critics' explicit initial
+    /// weights (what loading the file does), so that the sample flies, and any link to it too.
     pub fn scenario_of(&self, index: u64) -> Result<Scenario, String> {
         let spec = self.spec.as_ref().map_err(Clone::clone)?;
         if index >= spec.total() {
@@ -169,9 +185,40 @@ impl OpenedSweep {
             ));
         }
         let sampler = Sampler::new(spec);
-        sampler
+        let mut scenario = sampler
             .sample(index, &sampler.columns())
             .map(|d| d.scenario)
-            .map_err(|e| format!("sample {index}: {e}"))
+            .map_err(|e| format!("sample {index}: {e}"))?;
+        self.inline_attached_weights(&mut scenario)
+            .map_err(|e| format!("sample {index}: {e}"))?;
+        Ok(scenario)
+    }
+
+    /// See [`Self::scenario_of`].
+    fn inline_attached_weights(&self, scenario: &mut Scenario) -> Result<(), ScenarioError> {
+        let Some(path) = scenario
+            .controller
+            .adp()
+            .and_then(|c| c.weights_file.clone())
+            .filter(|p| !p.starts_with(crate::scenario::BUILTIN_PREFIX))
+        else {
+            return Ok(());
+        };
+        let file_name = Path::new(&path).file_name().and_then(|n| n.to_str());
+        let Some((_, text)) = self
+            .attachments
+            .iter()
+            .find(|(n, _)| Some(n.as_str()) == file_name)
+        else {
+            return Ok(());
+        };
+        let weights = scenario.weights_from_json(text, &path)?;
+        if let Some(adp) = scenario.controller.adp_mut() {
+            use crate::control::adp::WeightInit;
+            adp.position_critic.initial_weights = WeightInit::Values(weights.w_c1);
+            adp.attitude_critic.initial_weights = WeightInit::Values(weights.w_c2);
+            adp.weights_file = None;
+        }
+        Ok(())
     }
 }

@@ -22,7 +22,7 @@ pub struct PlotOptions<'a> {
     pub w_c1_optimal: Option<[f64; 9]>,
     /// The attitude critic's Riccati weights W_c2* (small-angle linearisation), for the distance
     /// plot.
-    pub w_c2_optimal: Option<[f64; crate::telemetry::ATTITUDE_BASIS_LEN]>,
+    pub w_c2_optimal: Option<[f64; ATTITUDE_BASIS_LEN]>,
     /// Which attitude critic weights W_c2 to draw (indices past the end are ignored).
     pub w_c2_indices: Vec<usize>,
     /// A second run drawn dashed.

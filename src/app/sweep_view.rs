@@ -187,12 +187,7 @@ impl SweepView {
             p.name = o.results.meta.name.clone();
             p.rows = o.results.rows.len();
             p.total = o.results.meta.total;
-            p.failed = o
-                .results
-                .rows
-                .iter()
-                .filter(|r| r.failure.is_some())
-                .count() as u64;
+            p.failed = o.results.meta.failed;
         }
         Some(p)
     }

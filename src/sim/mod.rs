@@ -26,7 +26,8 @@ use crate::reference::{Reference, ReferenceSample, ReferenceSpec};
 use crate::scenario::{Scenario, ScenarioError};
 use crate::sensors::Sensors;
 use crate::telemetry::{
-    Channels, CriticChannels, MeasuredState, ObserverEstimates, Recording, Sample,
+    ATTITUDE_BASIS_LEN, Channels, CriticChannels, MeasuredState, ObserverEstimates, Recording,
+    Sample,
 };
 use crate::wind::WindField;
 pub use metrics::{Metrics, MetricsAccumulator, PAPER_W_C1, PAPER_W_C2};
@@ -109,7 +110,7 @@ fn riccati_w_c1(scenario: &Scenario) -> Option<[f64; 9]> {
 
 /// The Riccati W_c2 of the small-angle attitude error for the scenario's Q_2, R_2 (the
 /// linearisation's optimum: the quadratic terms; the higher-order terms' target is 0).
-fn riccati_w_c2(scenario: &Scenario) -> Option<[f64; crate::telemetry::ATTITUDE_BASIS_LEN]> {
+fn riccati_w_c2(scenario: &Scenario) -> Option<[f64; ATTITUDE_BASIS_LEN]> {
     let adp = scenario.controller.adp()?;
     crate::control::adp::attitude_riccati_weights(&scenario.vehicle, &adp.attitude_critic)
 }
@@ -155,7 +156,7 @@ pub struct Simulation {
     latest: Sample,
     metrics: MetricsAccumulator,
     riccati_w_c1: Option<[f64; 9]>,
-    riccati_w_c2: Option<[f64; crate::telemetry::ATTITUDE_BASIS_LEN]>,
+    riccati_w_c2: Option<[f64; ATTITUDE_BASIS_LEN]>,
     memo: ExogenousMemo,
     /// The reference and disturbance tabulated at this run's instants (a sweep's samples share
     /// one): the same values, looked up instead of computed.
@@ -368,7 +369,7 @@ impl Simulation {
 
     /// The Riccati W_c2 of the small-angle attitude error for the scenario's Q_2, R_2 (the
     /// attitude critic's target near hover; [`crate::control::adp::attitude_riccati_weights`]).
-    pub fn riccati_w_c2(&self) -> Option<[f64; crate::telemetry::ATTITUDE_BASIS_LEN]> {
+    pub fn riccati_w_c2(&self) -> Option<[f64; ATTITUDE_BASIS_LEN]> {
         self.riccati_w_c2
     }
 

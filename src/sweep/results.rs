@@ -222,7 +222,7 @@ pub struct Results {
     pub rows: Vec<SampleRow>,
 }
 
-fn io_error(path: &Path, e: impl std::fmt::Display) -> ScenarioError {
+pub(crate) fn io_error(path: &Path, e: impl std::fmt::Display) -> ScenarioError {
     ScenarioError::Io {
         path: path.display().to_string(),
         message: e.to_string(),
@@ -482,45 +482,37 @@ impl Results {
                 Col::Metric(_) => ColumnKind::Float,
                 Col::Param(p) => self.meta.columns[p].kind,
             };
+            // The present cells' values (the definition levels mark the empty ones).
+            fn present<T>(cells: &[Cell], value: impl Fn(&Cell) -> Option<T>) -> Vec<T> {
+                cells.iter().filter_map(value).collect()
+            }
             match kind {
                 ColumnKind::Float => {
-                    let v: Vec<f64> = cells
-                        .iter()
-                        .filter_map(|c| match c {
-                            Cell::Float(x) => Some(*x),
-                            _ => None,
-                        })
-                        .collect();
+                    let v = present(&cells, |c| match c {
+                        Cell::Float(x) => Some(*x),
+                        _ => None,
+                    });
                     w.typed::<DoubleType>().write_batch(&v, def, None)?;
                 }
                 ColumnKind::Integer => {
-                    let v: Vec<i64> = cells
-                        .iter()
-                        .filter_map(|c| match c {
-                            Cell::Integer(i) => Some(*i),
-                            _ => None,
-                        })
-                        .collect();
+                    let v = present(&cells, |c| match c {
+                        Cell::Integer(i) => Some(*i),
+                        _ => None,
+                    });
                     w.typed::<Int64Type>().write_batch(&v, def, None)?;
                 }
                 ColumnKind::Bool => {
-                    let v: Vec<bool> = cells
-                        .iter()
-                        .filter_map(|c| match c {
-                            Cell::Bool(b) => Some(*b),
-                            _ => None,
-                        })
-                        .collect();
+                    let v = present(&cells, |c| match c {
+                        Cell::Bool(b) => Some(*b),
+                        _ => None,
+                    });
                     w.typed::<BoolType>().write_batch(&v, def, None)?;
                 }
                 ColumnKind::Text => {
-                    let v: Vec<ByteArray> = cells
-                        .iter()
-                        .filter_map(|c| match c {
-                            Cell::Text(t) => Some(ByteArray::from(t.as_str())),
-                            _ => None,
-                        })
-                        .collect();
+                    let v = present(&cells, |c| match c {
+                        Cell::Text(t) => Some(ByteArray::from(t.as_str())),
+                        _ => None,
+                    });
                     w.typed::<ByteArrayType>().write_batch(&v, def, None)?;
                 }
             }
@@ -768,7 +760,11 @@ mod tests {
         let mut failed = vec![None; METRIC_COLUMNS.len()];
         failed[METRIC_COLUMNS.len() - 1] = Some(1.25);
         // The group column is one of the parameter columns.
-        let kind_column = column("controller.kind", ColumnKind::Text);
+        let kind_path = crate::scenario::Scenario::builtin("paper-tracking")
+            .ok()
+            .and_then(|s| s.path_of(&crate::control::KIND))
+            .expect("the controller kind's path");
+        let kind_column = column(&kind_path, ColumnKind::Text);
         Results {
             meta: ResultsMeta {
                 format: 1,

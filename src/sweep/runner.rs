@@ -135,10 +135,7 @@ pub(crate) fn write_kept_file(
     path: &Path,
     bytes: &[u8],
 ) -> Result<(), crate::scenario::ScenarioError> {
-    let io = |e: std::io::Error| crate::scenario::ScenarioError::Io {
-        path: path.display().to_string(),
-        message: e.to_string(),
-    };
+    let io = |e| super::results::io_error(path, e);
     if let Some(parent) = path.parent() {
         std::fs::create_dir_all(parent).map_err(io)?;
     }

@@ -8,6 +8,7 @@ use clap::Parser;
 
 fn main() -> ExitCode {
     restore_default_sigpipe();
+    quiet_headless_vulkan();
     let args = cli::Cli::parse();
     match cli::dispatch(args) {
         Ok(()) => ExitCode::SUCCESS,
@@ -32,3 +33,21 @@ fn restore_default_sigpipe() {
 
 #[cfg(not(target_os = "linux"))]
 fn restore_default_sigpipe() {}
+
+/// Headless machines (CI runners, containers, SSH sessions) often have no `XDG_RUNTIME_DIR`. There
+/// Mesa's Vulkan device-select layer, which the Vulkan loader runs for every instance, tries to
+/// reach a Wayland compositor to pick the GPU that drives the display, and libwayland prints
+/// "error: XDG_RUNTIME_DIR is invalid or not set in the environment." for every adapter request: a
+/// false error in the output of `figures`, `screenshot`, `sweep` and `video`. Without that
+/// variable no Wayland display can be reached, so the layer has nothing to choose by; it is turned
+/// off with the switch its manifest declares (`NODEVICE_SELECT=1`), unless the user set that
+/// variable. wgpu still picks the adapter itself.
+fn quiet_headless_vulkan() {
+    let runtime_dir = std::env::var_os("XDG_RUNTIME_DIR");
+    let usable = runtime_dir.is_some_and(|d| std::path::Path::new(&d).is_absolute());
+    if !usable && std::env::var_os("NODEVICE_SELECT").is_none() {
+        // SAFETY: `set_var` is unsound only while another thread reads the environment; this
+        // runs first thing in `main`, before any other thread exists.
+        unsafe { std::env::set_var("NODEVICE_SELECT", "1") };
+    }
+}

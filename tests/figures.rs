@@ -101,6 +101,41 @@ fn screenshot_without_an_adapter_names_the_package_and_exits_3() {
     assert!(!out_png.exists());
 }
 
+/// Without `XDG_RUNTIME_DIR` (CI runners, containers) Mesa's Vulkan device-select layer used to
+/// make libwayland print "error: XDG_RUNTIME_DIR is invalid or not set" on every adapter request:
+/// a headless render prints nothing on stderr but its own lines.
+#[test]
+fn a_headless_render_without_a_runtime_dir_prints_no_false_errors() {
+    if common::gpu_or_skip().is_none() {
+        return;
+    }
+    let out_png = std::env::temp_dir().join(format!("quadsim-no-xdg-{}.png", std::process::id()));
+    let out = Command::new(env!("CARGO_BIN_EXE_quadsim"))
+        .args([
+            "screenshot",
+            "paper-tracking",
+            "--at",
+            "0.5",
+            "--size",
+            "320x200",
+            "--out",
+        ])
+        .arg(&out_png)
+        .env_remove("XDG_RUNTIME_DIR")
+        .env_remove("WAYLAND_DISPLAY")
+        .env_remove("NODEVICE_SELECT")
+        .output()
+        .expect("runs");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "{err}");
+    assert!(out_png.exists());
+    let _ = std::fs::remove_file(&out_png);
+    assert!(
+        !err.contains("XDG_RUNTIME_DIR") && !err.lines().any(|l| l.starts_with("error")),
+        "stderr: {err}"
+    );
+}
+
 #[test]
 fn screenshot_command_writes_the_app_layout_and_single_views() {
     // The command finds the adapter the same way (and `WGPU_BACKEND` reaches it too).

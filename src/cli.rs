@@ -1269,6 +1269,8 @@ fn sweep(args: &SweepArgs) -> Result<(), CliError> {
     )?;
     pb.finish_and_clear();
     let wall = start.elapsed().as_secs_f64();
+    // Short sweeps get two decimals rather than "0.0 s".
+    let prec = if wall < 1.0 { 2 } else { 1 };
     for index in sweep::runner::worst(&results, args.keep_recordings) {
         sweep::runner::keep_recording(&spec, index, &out)?;
     }
@@ -1277,7 +1279,7 @@ fn sweep(args: &SweepArgs) -> Result<(), CliError> {
     if !args.quiet {
         print!("{}", summary.table());
         println!(
-            "{} samples in {wall:.1} s on {threads} threads ({:.1} samples/s); results in {}",
+            "{} samples in {wall:.prec$} s on {threads} threads ({:.1} samples/s); results in {}",
             results.rows.len(),
             results.rows.len() as f64 / wall.max(1e-9),
             out.display()

@@ -537,6 +537,16 @@ fn bad_sweep_files_name_the_field_the_value_and_the_allowed_range() {
         e.contains("parameters.vehicle.mass") && e.contains("allowed range"),
         "{e}"
     );
+    // A value the base keeps that the swept duration no longer allows: named as it is, as the
+    // sample's scenario's, not as a parameter the file does not have.
+    let e = err("\"run.duration\" = 5");
+    assert!(
+        e.contains("run.steady_window_start (in the sample's scenario")
+            && e.contains("= 20")
+            && e.contains("allowed range is [0, 5]")
+            && !e.contains("parameters.run.steady_window_start"),
+        "{e}"
+    );
     let e = err("vehicle.mas = { uniform = [1.0, 2.0] }");
     assert!(
         e.contains("vehicle.mas") && e.contains("no such setting"),

@@ -738,7 +738,11 @@ pub(crate) fn at_parameter(path: &str, value: &str, e: ScenarioError) -> SweepEr
             value: v,
             reason,
         } => {
-            let field = if path.is_empty() || field == path {
+            let field = if path.is_empty() {
+                // The whole drawn scenario failed validation: the field may be a parameter or a
+                // value the base keeps (a steady window beyond a swept-down duration).
+                format!("{field} (in the sample's scenario)")
+            } else if field == path {
                 format!("parameters.{field}")
             } else {
                 format!("parameters.{path} ({field})")

@@ -1269,8 +1269,6 @@ fn sweep(args: &SweepArgs) -> Result<(), CliError> {
     )?;
     pb.finish_and_clear();
     let wall = start.elapsed().as_secs_f64();
-    // Short sweeps get two decimals rather than "0.0 s".
-    let prec = if wall < 1.0 { 2 } else { 1 };
     for index in sweep::runner::worst(&results, args.keep_recordings) {
         sweep::runner::keep_recording(&spec, index, &out)?;
     }
@@ -1278,6 +1276,8 @@ fn sweep(args: &SweepArgs) -> Result<(), CliError> {
     let figures_note = sweep_figures(args, &results, &out);
     if !args.quiet {
         print!("{}", summary.table());
+        // Short sweeps get two decimals rather than "0.0 s".
+        let prec = if wall < 1.0 { 2 } else { 1 };
         println!(
             "{} samples in {wall:.prec$} s on {threads} threads ({:.1} samples/s); results in {}",
             results.rows.len(),

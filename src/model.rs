@@ -15,22 +15,36 @@
 //! With z up and tau = r x F, eq. 11's signs put rotor 1 on -x_B, 3 on +x_B, 2 on +y_B, 4 on -y_B.
 //! tau_x = K_t l (u2 - u4), tau_y = K_t l (u1 - u3), tau_z = K_o (u1 - u2 + u3 - u4).
 
-use crate::math::DetMath;
+use crate::math::Real;
+use crate::math::lanes::{F64x4, LANES};
 use crate::settings::{Describe, Range, Setting, Visitor};
 use nalgebra::{Matrix3, Matrix4, Vector3, Vector4};
 use serde::{Deserialize, Serialize};
 
-/// The rigid-body state of the vehicle.
+/// The rigid-body state of the vehicle (`T`: `f64`, or one sample per lane in a sweep's batch).
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
-pub struct RigidBodyState {
+pub struct RigidBodyState<T: Real = f64> {
     /// Position P in the inertial frame, m.
-    pub position: Vector3<f64>,
+    pub position: Vector3<T>,
     /// Velocity v in the inertial frame, m/s.
-    pub velocity: Vector3<f64>,
+    pub velocity: Vector3<T>,
     /// Euler angles Theta = [phi, theta, psi] (roll, pitch, yaw), rad.
-    pub attitude: Vector3<f64>,
+    pub attitude: Vector3<T>,
     /// Body rates omega = [p, q, r] in the body frame, rad/s.
-    pub body_rates: Vector3<f64>,
+    pub body_rates: Vector3<T>,
+}
+
+impl<T: Real> RigidBodyState<T> {
+    /// `self + k d`, field by field (an RK4 stage).
+    #[inline(always)]
+    pub fn add_scaled(&self, k: T, d: &Self) -> Self {
+        Self {
+            position: self.position + d.position * k,
+            velocity: self.velocity + d.velocity * k,
+            attitude: self.attitude + d.attitude * k,
+            body_rates: self.body_rates + d.body_rates * k,
+        }
+    }
 }
 
 /// Physical parameters of the vehicle (Table 1 of the paper by default).
@@ -131,11 +145,157 @@ impl Describe for Vehicle {
 
 /// Total thrust and body torque produced by the rotors.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
-pub struct Wrench {
+pub struct Wrench<T: Real = f64> {
     /// Total lift T along the body z axis, N.
-    pub thrust: f64,
+    pub thrust: T,
     /// Body torque tau = [tau_x, tau_y, tau_z], N·m.
-    pub torque: Vector3<f64>,
+    pub torque: Vector3<T>,
+}
+
+/// The vehicle parameters the equations read, as numbers of type `T`: a [`Vehicle`] for one run,
+/// [`VehicleCoeffs`] with one vehicle per lane for a sweep's batch (its samples' masses differ).
+pub trait MassProperties<T: Real> {
+    /// m, kg.
+    fn mass(&self) -> T;
+    /// g_I, m/s².
+    fn gravity(&self) -> T;
+    /// l, m.
+    fn arm_length(&self) -> T;
+    /// K_t, N.
+    fn k_t(&self) -> T;
+    /// K_o, N·m.
+    fn k_o(&self) -> T;
+    /// diag(I), kg·m².
+    fn inertia(&self) -> [T; 3];
+    /// diag(k), N·s/m.
+    fn drag(&self) -> [T; 3];
+}
+
+impl MassProperties<f64> for Vehicle {
+    #[inline(always)]
+    fn mass(&self) -> f64 {
+        self.mass
+    }
+    #[inline(always)]
+    fn gravity(&self) -> f64 {
+        self.gravity
+    }
+    #[inline(always)]
+    fn arm_length(&self) -> f64 {
+        self.arm_length
+    }
+    #[inline(always)]
+    fn k_t(&self) -> f64 {
+        self.k_t
+    }
+    #[inline(always)]
+    fn k_o(&self) -> f64 {
+        self.k_o
+    }
+    #[inline(always)]
+    fn inertia(&self) -> [f64; 3] {
+        self.inertia
+    }
+    #[inline(always)]
+    fn drag(&self) -> [f64; 3] {
+        self.drag
+    }
+}
+
+/// The numeric parameters of a [`Vehicle`] in another number type (one vehicle per lane).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct VehicleCoeffs<T: Real> {
+    /// m, kg.
+    pub mass: T,
+    /// g_I, m/s².
+    pub gravity: T,
+    /// l, m.
+    pub arm_length: T,
+    /// K_t, N.
+    pub k_t: T,
+    /// K_o, N·m.
+    pub k_o: T,
+    /// diag(I), kg·m².
+    pub inertia: [T; 3],
+    /// diag(k), N·s/m.
+    pub drag: [T; 3],
+}
+
+impl VehicleCoeffs<F64x4> {
+    /// Lane `i` holds `vehicles[i]`.
+    pub fn lanes(vehicles: [&Vehicle; LANES]) -> Self {
+        let lanes = |f: &dyn Fn(&Vehicle) -> f64| F64x4::from_fn(|i| f(vehicles[i]));
+        Self {
+            mass: lanes(&|v| v.mass),
+            gravity: lanes(&|v| v.gravity),
+            arm_length: lanes(&|v| v.arm_length),
+            k_t: lanes(&|v| v.k_t),
+            k_o: lanes(&|v| v.k_o),
+            inertia: std::array::from_fn(|k| lanes(&|v| v.inertia[k])),
+            drag: std::array::from_fn(|k| lanes(&|v| v.drag[k])),
+        }
+    }
+}
+
+impl<T: Real> MassProperties<T> for VehicleCoeffs<T> {
+    #[inline(always)]
+    fn mass(&self) -> T {
+        self.mass
+    }
+    #[inline(always)]
+    fn gravity(&self) -> T {
+        self.gravity
+    }
+    #[inline(always)]
+    fn arm_length(&self) -> T {
+        self.arm_length
+    }
+    #[inline(always)]
+    fn k_t(&self) -> T {
+        self.k_t
+    }
+    #[inline(always)]
+    fn k_o(&self) -> T {
+        self.k_o
+    }
+    #[inline(always)]
+    fn inertia(&self) -> [T; 3] {
+        self.inertia
+    }
+    #[inline(always)]
+    fn drag(&self) -> [T; 3] {
+        self.drag
+    }
+}
+
+/// Eq. 11: thrust and torques of the four PWM signals (no clamping).
+#[inline(always)]
+pub fn wrench_from_pwm<T: Real>(vehicle: &impl MassProperties<T>, pwm: &Vector4<T>) -> Wrench<T> {
+    let (kt, ko, l) = (vehicle.k_t(), vehicle.k_o(), vehicle.arm_length());
+    Wrench {
+        thrust: kt * (pwm[0] + pwm[1] + pwm[2] + pwm[3]),
+        torque: Vector3::new(
+            kt * l * (pwm[1] - pwm[3]),
+            kt * l * (pwm[0] - pwm[2]),
+            ko * (pwm[0] - pwm[1] + pwm[2] - pwm[3]),
+        ),
+    }
+}
+
+/// Inverse of eq. 11: the four PWM signals that produce a thrust and torque (closed form of the
+/// inverse mixer matrix; no clamping).
+#[inline(always)]
+pub fn pwm_from_wrench<T: Real>(
+    vehicle: &impl MassProperties<T>,
+    wrench: &Wrench<T>,
+) -> Vector4<T> {
+    let (kt, ko, l) = (vehicle.k_t(), vehicle.k_o(), vehicle.arm_length());
+    let (two, four) = (T::splat(2.0), T::splat(4.0));
+    let t = wrench.thrust / (four * kt);
+    let x = wrench.torque[0] / (two * kt * l);
+    let y = wrench.torque[1] / (two * kt * l);
+    let z = wrench.torque[2] / (four * ko);
+    Vector4::new(t + y + z, t + x - z, t - y + z, t - x - z)
 }
 
 impl Vehicle {
@@ -167,28 +327,14 @@ impl Vehicle {
         )
     }
 
-    /// Eq. 11: thrust and torques of the four PWM signals (no clamping).
+    /// Eq. 11: thrust and torques of the four PWM signals (no clamping): [`wrench_from_pwm`].
     pub fn wrench_from_pwm(&self, pwm: &Vector4<f64>) -> Wrench {
-        let (kt, ko, l) = (self.k_t, self.k_o, self.arm_length);
-        Wrench {
-            thrust: kt * (pwm[0] + pwm[1] + pwm[2] + pwm[3]),
-            torque: Vector3::new(
-                kt * l * (pwm[1] - pwm[3]),
-                kt * l * (pwm[0] - pwm[2]),
-                ko * (pwm[0] - pwm[1] + pwm[2] - pwm[3]),
-            ),
-        }
+        wrench_from_pwm(self, pwm)
     }
 
-    /// Inverse of eq. 11: the four PWM signals that produce a thrust and torque (closed form of the
-    /// inverse mixer matrix; no clamping).
+    /// Inverse of eq. 11: [`pwm_from_wrench`].
     pub fn pwm_from_wrench(&self, wrench: &Wrench) -> Vector4<f64> {
-        let (kt, ko, l) = (self.k_t, self.k_o, self.arm_length);
-        let t = wrench.thrust / (4.0 * kt);
-        let x = wrench.torque[0] / (2.0 * kt * l);
-        let y = wrench.torque[1] / (2.0 * kt * l);
-        let z = wrench.torque[2] / (4.0 * ko);
-        Vector4::new(t + y + z, t + x - z, t - y + z, t - x - z)
+        pwm_from_wrench(self, wrench)
     }
 
     /// The PWM at which the vehicle hovers: m g / (4 K_t).
@@ -198,12 +344,13 @@ impl Vehicle {
 }
 
 /// Clamps each PWM signal to [0, 1] (the motors' admissible range) and reports which were clipped.
-pub fn saturate_pwm(pwm_cmd: &Vector4<f64>) -> (Vector4<f64>, [bool; 4]) {
+#[inline(always)]
+pub fn saturate_pwm<T: Real>(pwm_cmd: &Vector4<T>) -> (Vector4<T>, [T::Mask; 4]) {
     let mut out = *pwm_cmd;
-    let mut clipped = [false; 4];
+    let mut clipped = [T::Mask::default(); 4];
     for i in 0..4 {
-        let c = pwm_cmd[i].clamp(0.0, 1.0);
-        clipped[i] = c != pwm_cmd[i];
+        let c = pwm_cmd[i].clamp(T::zero(), T::one());
+        clipped[i] = c.ne(pwm_cmd[i]);
         out[i] = c;
     }
     (out, clipped)
@@ -211,28 +358,28 @@ pub fn saturate_pwm(pwm_cmd: &Vector4<f64>) -> (Vector4<f64>, [bool; 4]) {
 
 /// Sines and cosines of the Euler angles, computed once and shared by the functions of one instant.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct AttitudeTrig {
+pub struct AttitudeTrig<T: Real = f64> {
     /// sin phi.
-    pub sf: f64,
+    pub sf: T,
     /// cos phi.
-    pub cf: f64,
+    pub cf: T,
     /// sin theta.
-    pub st: f64,
+    pub st: T,
     /// cos theta.
-    pub ct: f64,
+    pub ct: T,
     /// sin psi.
-    pub sp: f64,
+    pub sp: T,
     /// cos psi.
-    pub cp: f64,
+    pub cp: T,
 }
 
-impl AttitudeTrig {
+impl<T: Real> AttitudeTrig<T> {
     /// The sines and cosines of `[phi, theta, psi]`.
     #[inline]
-    pub fn new(attitude: &Vector3<f64>) -> Self {
-        let (sf, cf) = attitude[0].dsin_cos();
-        let (st, ct) = attitude[1].dsin_cos();
-        let (sp, cp) = attitude[2].dsin_cos();
+    pub fn new(attitude: &Vector3<T>) -> Self {
+        let (sf, cf) = attitude[0].sin_cos();
+        let (st, ct) = attitude[1].sin_cos();
+        let (sp, cp) = attitude[2].sin_cos();
         Self {
             sf,
             cf,
@@ -246,22 +393,22 @@ impl AttitudeTrig {
     /// The sines and cosines of roll and pitch only (`sp = 0`, `cp = 1`): enough for eq. 3, eq. 85
     /// and their derivatives, which do not depend on yaw.
     #[inline]
-    pub fn roll_pitch(phi: f64, theta: f64) -> Self {
-        let (sf, cf) = phi.dsin_cos();
-        let (st, ct) = theta.dsin_cos();
+    pub fn roll_pitch(phi: T, theta: T) -> Self {
+        let (sf, cf) = phi.sin_cos();
+        let (st, ct) = theta.sin_cos();
         Self {
             sf,
             cf,
             st,
             ct,
-            sp: 0.0,
-            cp: 1.0,
+            sp: T::zero(),
+            cp: T::one(),
         }
     }
 
     /// The body z axis in the inertial frame: the third column of eq. 7.
     #[inline]
-    pub fn body_z_world(&self) -> Vector3<f64> {
+    pub fn body_z_world(&self) -> Vector3<T> {
         Vector3::new(
             self.cf * self.st * self.cp + self.sf * self.sp,
             self.cf * self.st * self.sp - self.sf * self.cp,
@@ -271,32 +418,35 @@ impl AttitudeTrig {
 
     /// Eq. 3, W_B^I.
     #[inline]
-    pub fn euler_rates_from_body_rates(&self) -> Matrix3<f64> {
+    pub fn euler_rates_from_body_rates(&self) -> Matrix3<T> {
         let (sf, cf, st, ct) = (self.sf, self.cf, self.st, self.ct);
         let tt = st / ct;
-        Matrix3::new(1.0, sf * tt, cf * tt, 0.0, cf, -sf, 0.0, sf / ct, cf / ct)
+        let (zero, one) = (T::zero(), T::one());
+        Matrix3::new(one, sf * tt, cf * tt, zero, cf, -sf, zero, sf / ct, cf / ct)
     }
 
     /// Eq. 85's matrix, the inverse of eq. 3.
     #[inline]
-    pub fn body_rates_from_euler_rates(&self) -> Matrix3<f64> {
+    pub fn body_rates_from_euler_rates(&self) -> Matrix3<T> {
         let (sf, cf, st, ct) = (self.sf, self.cf, self.st, self.ct);
-        Matrix3::new(1.0, 0.0, -st, 0.0, cf, sf * ct, 0.0, -sf, cf * ct)
+        let (zero, one) = (T::zero(), T::one());
+        Matrix3::new(one, zero, -st, zero, cf, sf * ct, zero, -sf, cf * ct)
     }
 
     /// Time derivative of [`AttitudeTrig::body_rates_from_euler_rates`] along `Theta_dot`.
     #[inline]
-    pub fn body_rates_from_euler_rates_dot(&self, attitude_rate: &Vector3<f64>) -> Matrix3<f64> {
+    pub fn body_rates_from_euler_rates_dot(&self, attitude_rate: &Vector3<T>) -> Matrix3<T> {
         let (sf, cf, st, ct) = (self.sf, self.cf, self.st, self.ct);
         let (df, dt) = (attitude_rate[0], attitude_rate[1]);
+        let zero = T::zero();
         Matrix3::new(
-            0.0,
-            0.0,
+            zero,
+            zero,
             -ct * dt,
-            0.0,
+            zero,
             -sf * df,
             cf * ct * df - sf * st * dt,
-            0.0,
+            zero,
             -cf * df,
             -sf * ct * df - cf * st * dt,
         )
@@ -306,9 +456,14 @@ impl AttitudeTrig {
 /// Eq. 7: the rotation matrix R_B^I that maps body-frame vectors into the inertial frame,
 /// `v_world = world_from_body(Theta) * v_body`, with Theta = [phi, theta, psi] (Z-Y-X order).
 pub fn world_from_body(attitude: &Vector3<f64>) -> Matrix3<f64> {
-    let (sf, cf) = attitude[0].dsin_cos();
-    let (st, ct) = attitude[1].dsin_cos();
-    let (sp, cp) = attitude[2].dsin_cos();
+    let AttitudeTrig {
+        sf,
+        cf,
+        st,
+        ct,
+        sp,
+        cp,
+    } = AttitudeTrig::new(attitude);
     Matrix3::new(
         ct * cp,
         sf * st * cp - cf * sp,
@@ -344,9 +499,14 @@ pub fn body_rates_from_euler_rates_dot(
 /// Eq. 6: resultant of lift and gravity in the inertial frame, F = R_B^I z_u T - z_u m g_I. It takes
 /// the attitude's sines and cosines rather than the angles because the plant and the controller
 /// compute them once per instant and share them; this is the one place the force is written.
-#[inline]
-pub fn resultant_force_world(vehicle: &Vehicle, trig: &AttitudeTrig, thrust: f64) -> Vector3<f64> {
-    trig.body_z_world() * thrust - Vector3::new(0.0, 0.0, vehicle.mass * vehicle.gravity)
+#[inline(always)]
+pub fn resultant_force_world<T: Real>(
+    vehicle: &impl MassProperties<T>,
+    trig: &AttitudeTrig<T>,
+    thrust: T,
+) -> Vector3<T> {
+    trig.body_z_world() * thrust
+        - Vector3::new(T::zero(), T::zero(), vehicle.mass() * vehicle.gravity())
 }
 
 /// The aerodynamic force of the air-relative velocity `v - wind` beyond eq. 12's linear drag of
@@ -373,17 +533,26 @@ pub fn wind_force_world(
 }
 
 /// Eq. 12's drift f_1 acceleration rows: -k v / m.
-pub fn drag_acceleration(vehicle: &Vehicle, velocity: &Vector3<f64>) -> Vector3<f64> {
+#[inline(always)]
+pub fn drag_acceleration<T: Real>(
+    vehicle: &impl MassProperties<T>,
+    velocity: &Vector3<T>,
+) -> Vector3<T> {
+    let (drag, mass) = (vehicle.drag(), vehicle.mass());
     Vector3::new(
-        -vehicle.drag[0] * velocity[0] / vehicle.mass,
-        -vehicle.drag[1] * velocity[1] / vehicle.mass,
-        -vehicle.drag[2] * velocity[2] / vehicle.mass,
+        -drag[0] * velocity[0] / mass,
+        -drag[1] * velocity[1] / mass,
+        -drag[2] * velocity[2] / mass,
     )
 }
 
 /// Eq. 13's drift f_2 rate rows: the gyroscopic term -I^-1 (omega x I omega) for diagonal I.
-pub fn gyroscopic_acceleration(vehicle: &Vehicle, w: &Vector3<f64>) -> Vector3<f64> {
-    let [ixx, iyy, izz] = vehicle.inertia;
+#[inline(always)]
+pub fn gyroscopic_acceleration<T: Real>(
+    vehicle: &impl MassProperties<T>,
+    w: &Vector3<T>,
+) -> Vector3<T> {
+    let [ixx, iyy, izz] = vehicle.inertia();
     Vector3::new(
         w[1] * w[2] * (iyy - izz) / ixx,
         w[0] * w[2] * (izz - ixx) / iyy,
@@ -412,22 +581,23 @@ pub fn rigid_body_derivative(
 
 /// [`rigid_body_derivative`] with the sines and cosines of `x.attitude` already computed (the closed
 /// loop shares them with the controller).
-#[inline]
-pub fn rigid_body_derivative_trig(
-    vehicle: &Vehicle,
-    x: &RigidBodyState,
-    trig: &AttitudeTrig,
-    wrench: &Wrench,
-    d_p: &Vector3<f64>,
-    d_a: &Vector3<f64>,
-) -> RigidBodyState {
+#[inline(always)]
+pub fn rigid_body_derivative_trig<T: Real>(
+    vehicle: &impl MassProperties<T>,
+    x: &RigidBodyState<T>,
+    trig: &AttitudeTrig<T>,
+    wrench: &Wrench<T>,
+    d_p: &Vector3<T>,
+    d_a: &Vector3<T>,
+) -> RigidBodyState<T> {
     let force = resultant_force_world(vehicle, trig, wrench.thrust);
-    let accel = drag_acceleration(vehicle, &x.velocity) + (force + d_p) / vehicle.mass;
+    let accel = drag_acceleration(vehicle, &x.velocity) + (force + d_p) / vehicle.mass();
     let w = &x.body_rates;
+    let inertia = vehicle.inertia();
     let inv_i = Vector3::new(
-        1.0 / vehicle.inertia[0],
-        1.0 / vehicle.inertia[1],
-        1.0 / vehicle.inertia[2],
+        T::one() / inertia[0],
+        T::one() / inertia[1],
+        T::one() / inertia[2],
     );
     let rates_dot =
         gyroscopic_acceleration(vehicle, w) + (wrench.torque + d_a).component_mul(&inv_i);

@@ -481,6 +481,150 @@ fn shared_signal_tables_give_the_same_metrics_bit_for_bit() {
     );
 }
 
+// ---------------------------------------------------------------------------------------------
+// Samples flown together in lanes.
+
+/// A scenario's simulation in sweep mode, flown alone to its horizon or its first broken limit.
+fn fly_alone(scenario: &Scenario) -> Simulation {
+    let mut sim = Simulation::new(scenario).expect("builds");
+    sim.set_sweep_mode(true);
+    while !sim.finished() && sim.step().is_ok() {}
+    sim
+}
+
+/// Everything a sample's row and a later look at it read: the metrics (Debug prints the
+/// shortest text of each f64 that reads back to its bits), the time reached, the failure, and
+/// the final plant state's bits.
+fn outcome(sim: &Simulation) -> String {
+    let b = &sim.plant().body;
+    let bits: Vec<u64> = [b.position, b.velocity, b.attitude, b.body_rates]
+        .iter()
+        .flat_map(|v| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>())
+        .collect();
+    format!(
+        "{:?} t = {:?} failure = {:?} state = {bits:?}",
+        sim.metrics(),
+        sim.time(),
+        sim.failure()
+    )
+}
+
+fn tracking_variant(changes: &[(&str, f64)]) -> Scenario {
+    let mut s = Scenario::builtin("paper-tracking").expect("built-in");
+    s.run.duration = 4.0;
+    s.run.steady_window_start = Some(2.0);
+    for (path, value) in changes {
+        s.set(path, quadsim::settings::Value::Number(*value))
+            .unwrap_or_else(|e| panic!("{path}: {e}"));
+    }
+    s
+}
+
+/// Up to four samples fly in the lanes of one batch, and each lane gives the bits its sample
+/// gives alone, whatever differs between them (the plant's mass, the observers' gain, the filter,
+/// the seed, the start): the metrics, the time, the final state. A lane whose sample breaks a
+/// limit records the failure it records alone, and the other lanes fly on unchanged. With fewer
+/// samples than lanes the spare lanes change nothing either.
+#[test]
+fn samples_in_lanes_fly_the_bits_they_fly_alone() {
+    let batches = [
+        vec![
+            tracking_variant(&[]),
+            tracking_variant(&[("mismatch.mass", 1.25)]),
+            tracking_variant(&[
+                ("mismatch.mass", 0.75),
+                ("controller.observers.position_gain", 35.0),
+            ]),
+            {
+                let mut s = tracking_variant(&[
+                    ("seed", 11.0),
+                    ("controller.command_filter.natural_frequency", 14.0),
+                ]);
+                s.initial.position = [0.3, -0.2, 0.1];
+                s
+            },
+        ],
+        vec![
+            tracking_variant(&[("mismatch.mass", 1.1)]),
+            // Fails within the first second: 5 cm of position error allowed.
+            tracking_variant(&[("limits.max_position_error", 0.05)]),
+            tracking_variant(&[("mismatch.inertia", 1.3), ("mismatch.k_t", 0.9)]),
+        ],
+    ];
+    for scenarios in batches {
+        let mut sims: Vec<Simulation> = scenarios
+            .iter()
+            .map(|s| {
+                let mut sim = Simulation::new(s).expect("builds");
+                sim.set_sweep_mode(true);
+                assert!(
+                    sim.lane_law().is_some(),
+                    "a frozen tracking run flies in lanes"
+                );
+                sim
+            })
+            .collect();
+        let stop = AtomicBool::new(false);
+        let ends = quadsim::sim::batch::fly(&mut sims, &stop).expect("they share lanes");
+        for (k, (scenario, sim)) in scenarios.iter().zip(&sims).enumerate() {
+            let alone = fly_alone(scenario);
+            assert_eq!(outcome(sim), outcome(&alone), "sample {k}");
+            let failed = alone.failure().is_some();
+            assert_eq!(
+                ends[k],
+                if failed {
+                    quadsim::sim::batch::LaneEnd::Failed
+                } else {
+                    quadsim::sim::batch::LaneEnd::Done
+                }
+            );
+        }
+        assert!(
+            sims.iter().filter(|s| s.failure().is_some()).count() == usize::from(sims.len() == 3),
+            "exactly the sample with the tight limit fails"
+        );
+    }
+}
+
+/// Samples whose structure lanes cannot share fly alone: learning critics, noisy sensors, wind,
+/// a sampled controller, another controller kind; observers on in some lanes only.
+#[test]
+fn samples_that_cannot_share_lanes_are_refused() {
+    let sweep_sim = |s: &Scenario| {
+        let mut sim = Simulation::new(s).expect("builds");
+        sim.set_sweep_mode(true);
+        sim
+    };
+    for name in [
+        "paper-learning",
+        "noisy-sensors",
+        "windy-helix",
+        "pd-baseline",
+    ] {
+        let s = Scenario::builtin(name).expect("built-in");
+        assert!(sweep_sim(&s).lane_law().is_none(), "{name}");
+    }
+    let mut sampled = tracking_variant(&[]);
+    sampled.integrator.controller_rate = Some(250.0);
+    assert!(
+        sweep_sim(&sampled).lane_law().is_none(),
+        "sampled controller"
+    );
+    let mut no_observers = tracking_variant(&[]);
+    no_observers
+        .controller
+        .adp_mut()
+        .expect("adp")
+        .observers
+        .enabled = false;
+    let mut mixed = vec![sweep_sim(&tracking_variant(&[])), sweep_sim(&no_observers)];
+    assert!(quadsim::sim::batch::fly(&mut mixed, &AtomicBool::new(false)).is_none());
+    assert_eq!(mixed[0].time(), 0.0, "nothing was flown");
+    // Without sweep mode (a recording to keep) no simulation flies in lanes.
+    let recording = Simulation::new(&tracking_variant(&[])).expect("builds");
+    assert!(recording.lane_law().is_none());
+}
+
 #[test]
 fn a_printed_sample_runs_as_a_scenario_with_the_sweeps_metrics() {
     let dir = temp_dir("print");

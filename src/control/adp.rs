@@ -5,7 +5,7 @@
 
 use std::cell::Cell;
 
-use nalgebra::Vector3;
+use nalgebra::{Vector3, Vector4};
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
 use super::attitude::{
@@ -15,14 +15,21 @@ use super::basis::{
     ATTITUDE_BASIS, AttitudeBasis, POSITION_BASIS, PositionBasis, weights_of_quadratic_form,
 };
 use super::command_filter::{CommandFilter, CommandFilterConfig};
-use super::critic::{CriticSettings, regressor_scales};
+use super::critic::{CriticSettings, feedback_input, regressor_scales};
 use super::observer::{DisturbanceEstimates, DisturbanceObservers, ObserverConfig};
 use super::probing::{ProbingConfig, ProbingSignal};
 use super::riccati::error_riccati;
 use super::{
-    BuildContext, ControlInput, ControlOutput, Controller, ControllerKind, ControllerState,
+    Actuation, BuildContext, ControlInput, ControlOutput, Controller, ControllerKind,
+    ControllerState,
 };
-use crate::model::{Vehicle, Wrench, drag_acceleration, gyroscopic_acceleration};
+use crate::math::Real;
+use crate::math::lanes::{F64x4, LANES};
+use crate::model::{
+    AttitudeTrig, MassProperties, RigidBodyState, Vehicle, VehicleCoeffs, Wrench,
+    drag_acceleration, gyroscopic_acceleration, pwm_from_wrench,
+};
+use crate::reference::ReferenceSample;
 use crate::scenario::ScenarioError;
 use crate::settings::{Describe, Range, Setting, Visitor};
 use crate::telemetry::{ATTITUDE_BASIS_LEN, Channels, POSITION_BASIS_LEN};
@@ -430,6 +437,197 @@ fn initial_weights<const N: usize>(
     }
 }
 
+/// The numbers the ADP control law reads (everything but its state and the critics' learning), in
+/// any number type: `f64` for one run, one sample per lane for a sweep's batch.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AdpLaw<T: Real = f64> {
+    /// The controller's model of the vehicle.
+    pub model: VehicleCoeffs<T>,
+    /// The disturbance observers, when they are on.
+    pub observers: Option<DisturbanceObservers<T>>,
+    /// G of the position critic (1/m), its R diagonal.
+    pub position_critic: ([T; 3], [T; 3]),
+    /// G of the attitude critic (1/I), its R diagonal.
+    pub attitude_critic: ([T; 3], [T; 3]),
+    /// The roll/pitch command filter.
+    pub filter: CommandFilter<T>,
+    /// Largest roll/pitch command, rad.
+    pub max_tilt: T,
+    /// Which pitch eq. 82 uses.
+    pub roll_extraction: RollExtraction,
+}
+
+impl AdpLaw<F64x4> {
+    /// Lane `i` holds `laws[i]`. `None` when the laws differ in structure (observers on in some
+    /// lanes only, or another roll extraction), which lanes cannot share.
+    pub fn lanes(laws: [&AdpLaw; LANES]) -> Option<Self> {
+        let first = laws[0];
+        if laws.iter().any(|l| {
+            l.observers.is_some() != first.observers.is_some()
+                || l.roll_extraction != first.roll_extraction
+        }) {
+            return None;
+        }
+        let f = |g: &dyn Fn(&AdpLaw) -> f64| F64x4::from_fn(|i| g(laws[i]));
+        let v3 =
+            |g: &dyn Fn(&AdpLaw) -> Vector3<f64>| Vector3::from_fn(|k, _| f(&|l: &AdpLaw| g(l)[k]));
+        let a3 = |g: &dyn Fn(&AdpLaw) -> [f64; 3]| std::array::from_fn(|k| f(&|l| g(l)[k]));
+        let observer =
+            |g: &dyn Fn(&DisturbanceObservers) -> super::observer::DisturbanceObserver| {
+                super::observer::DisturbanceObserver {
+                    gain: v3(&|l| l.observers.map_or_else(Vector3::zeros, |o| g(&o).gain)),
+                    input_gain: v3(&|l| {
+                        l.observers
+                            .map_or_else(Vector3::zeros, |o| g(&o).input_gain)
+                    }),
+                }
+            };
+        Some(Self {
+            model: VehicleCoeffs {
+                mass: f(&|l| l.model.mass),
+                gravity: f(&|l| l.model.gravity),
+                arm_length: f(&|l| l.model.arm_length),
+                k_t: f(&|l| l.model.k_t),
+                k_o: f(&|l| l.model.k_o),
+                inertia: a3(&|l| l.model.inertia),
+                drag: a3(&|l| l.model.drag),
+            },
+            observers: first.observers.map(|_| DisturbanceObservers {
+                position: observer(&|o| o.position),
+                attitude: observer(&|o| o.attitude),
+            }),
+            position_critic: (a3(&|l| l.position_critic.0), a3(&|l| l.position_critic.1)),
+            attitude_critic: (a3(&|l| l.attitude_critic.0), a3(&|l| l.attitude_critic.1)),
+            filter: CommandFilter {
+                natural_frequency: f(&|l| l.filter.natural_frequency),
+                damping: f(&|l| l.filter.damping),
+            },
+            max_tilt: f(&|l| l.max_tilt),
+            roll_extraction: first.roll_extraction,
+        })
+    }
+}
+
+/// What one evaluation of the ADP law computes besides the PWM command and the state derivative:
+/// the signals the telemetry publishes and the critics' learning laws read.
+#[derive(Clone, Copy, Debug)]
+pub struct AdpSignals<T: Real = f64> {
+    /// The position error e_1 = [P - P_d; v - v_d] (eq. 73).
+    pub e1: [T; 6],
+    /// The attitude error e_2 = [Theta - Theta_d; omega - omega_d] (eq. 87).
+    pub e2: [T; 6],
+    /// The observers' estimates (zero without observers).
+    pub estimates: DisturbanceEstimates<T>,
+    /// Theta_d and its rate.
+    pub attitude_ref: Vector3<T>,
+    /// Theta_d's rate.
+    pub attitude_ref_rate: Vector3<T>,
+    /// omega_d (eq. 85) and its rate.
+    pub body_rates_ref: (Vector3<T>, Vector3<T>),
+    /// tau_d (eq. 86).
+    pub torque_d: Vector3<T>,
+    /// The critics' feedback inputs U_E (eqs. 75, 89).
+    pub feedback: ([T; 3], [T; 3]),
+}
+
+/// The ADP control law at one instant, Sections 4.1–4.3: the force `F = F_d + F_e + F^R` (eq. 77),
+/// its attitude resolution and command filter (eqs. 79–82), the torque
+/// `tau = tau_d + tau_e + tau^R` (eq. 91) and the mixer, with the observers' rates (eqs. 70, 83)
+/// driven by what the motors of `plant` make of the PWM command ([`super::actuate`], with their
+/// lagged PWM `motor_pwm` when the motor model is on). Writes the observer and filter entries of
+/// `state_dot` (the critics' entries are the learning laws', outside this function); returns the
+/// PWM command, the actuation and the signals.
+///
+/// `xs` is the controller state's observer and filter entries (`layout::W_C1` of them or more),
+/// `w_c1` and `w_c2` the critics' weights, `probe` the probing signal added to force and torque. One
+/// function for one run (`f64`) and for a sweep's lanes ([`F64x4`]): the lanes give the bits of the
+/// runs.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+pub fn adp_law<T: Real>(
+    law: &AdpLaw<T>,
+    x: &RigidBodyState<T>,
+    trig: &AttitudeTrig<T>,
+    r: &ReferenceSample<T>,
+    xs: &[T],
+    (w_c1, w_c2): (&[T], &[T]),
+    probe: &[T; 6],
+    (plant, motor_pwm): (&impl MassProperties<T>, Option<Vector4<T>>),
+    state_dot: &mut [T],
+) -> (Vector4<T>, Actuation<T>, AdpSignals<T>) {
+    let v = &law.model;
+    let estimates = match &law.observers {
+        // z_1 and z_2 are adjacent in the layout.
+        Some(o) => o.estimates(&xs[layout::Z1..], x),
+        None => DisturbanceEstimates::default(),
+    };
+
+    // --- Position subsystem (Section 4.1) ---
+    let ep = x.position - r.position;
+    let ev = x.velocity - r.velocity;
+    let e1 = [ep[0], ep[1], ep[2], ev[0], ev[1], ev[2]];
+    let force_d = steady_state_force(v, &r.velocity, &r.acceleration); // eq. 72
+    let (gain1, r1) = &law.position_critic;
+    let u1 = feedback_input(&PositionBasis, &e1, w_c1, gain1, r1);
+    let force_e = Vector3::from(u1); // eq. 75
+    let force_r = -estimates.force; // eq. 71
+    let force = force_d + force_e + force_r + Vector3::new(probe[0], probe[1], probe[2]); // eq. 77
+
+    // --- Attitude resolution (Section 4.2) ---
+    let resolved = resolve_attitude(v, &force, trig, law.roll_extraction, law.max_tilt);
+    // Roll and pitch filter states are adjacent in the layout.
+    let filtered = law.filter.roll_pitch(
+        &xs[layout::ROLL_FILTER..layout::PITCH_FILTER + 2],
+        [resolved.roll, resolved.pitch],
+        [r.yaw, r.yaw_rate, r.yaw_accel],
+        &mut state_dot[layout::ROLL_FILTER..layout::PITCH_FILTER + 2],
+    );
+    let (att_d, att_d_rate, att_d_acc) = (filtered.attitude, filtered.rate, filtered.accel);
+
+    // --- Attitude subsystem (Section 4.3) ---
+    let (rates_d, rates_d_dot) = desired_body_rates(&att_d, &att_d_rate, &att_d_acc); // eq. 85
+    let torque_d = steady_state_torque(v, &rates_d, &rates_d_dot); // eq. 86
+    let ea = x.attitude - att_d;
+    let ew = x.body_rates - rates_d;
+    let e2 = [ea[0], ea[1], ea[2], ew[0], ew[1], ew[2]];
+    let (gain2, r2) = &law.attitude_critic;
+    let u2 = feedback_input(&AttitudeBasis, &e2, w_c2, gain2, r2);
+    let torque_e = Vector3::from(u2); // eq. 89
+    let torque_r = -estimates.torque; // eq. 84
+    let torque = torque_d + torque_e + torque_r + Vector3::new(probe[3], probe[4], probe[5]); // eq. 91
+
+    // --- Mixer (eq. 11 inverted) and what the motors make of it ---
+    let pwm_cmd = pwm_from_wrench(
+        v,
+        &Wrench {
+            thrust: resolved.thrust,
+            torque,
+        },
+    );
+    let actuation = super::actuate(plant, motor_pwm, &pwm_cmd);
+
+    // --- Observers (eqs. 70, 83), driven by the applied force and torque ---
+    let z_dot = &mut state_dot[layout::Z1..layout::Z2 + 3];
+    match &law.observers {
+        Some(o) => o.state_dot_of(v, &xs[layout::Z1..], x, trig, &actuation.wrench, z_dot),
+        None => z_dot.iter_mut().for_each(|d| *d = T::zero()),
+    }
+    (
+        pwm_cmd,
+        actuation,
+        AdpSignals {
+            e1,
+            e2,
+            estimates,
+            attitude_ref: att_d,
+            attitude_ref_rate: att_d_rate,
+            body_rates_ref: (rates_d, rates_d_dot),
+            torque_d,
+            feedback: (u1, u2),
+        },
+    )
+}
+
 /// Memo of the time-only inputs (probing) for the two most recent instants: RK4 evaluates each
 /// instant twice.
 #[derive(Clone, Copy, Debug)]
@@ -454,17 +652,14 @@ pub struct AdpController {
     vehicle: Vehicle,
     position_critic: CriticSettings<POSITION_BASIS_LEN>,
     attitude_critic: CriticSettings<ATTITUDE_BASIS_LEN>,
-    disturbance_observers: DisturbanceObservers,
     observers: bool,
     learn_position: bool,
     learn_attitude: bool,
-    filter: CommandFilter,
-    max_tilt: f64,
-    roll_extraction: RollExtraction,
     probing: Option<ProbingSignal>,
     w_c1_0: [f64; POSITION_BASIS_LEN],
     w_c2_0: [f64; ATTITUDE_BASIS_LEN],
     memo: Cell<ProbeMemo>,
+    law: AdpLaw,
 }
 
 impl AdpController {
@@ -509,6 +704,28 @@ impl AdpController {
             1.0 / vehicle.inertia[2],
         ];
         let learning = cfg.learning;
+        let observers = DisturbanceObservers::new(vehicle, &cfg.observers);
+        let filter = CommandFilter {
+            natural_frequency: cfg.command_filter.natural_frequency,
+            damping: cfg.command_filter.damping,
+        };
+        let law = AdpLaw {
+            model: VehicleCoeffs {
+                mass: vehicle.mass,
+                gravity: vehicle.gravity,
+                arm_length: vehicle.arm_length,
+                k_t: vehicle.k_t,
+                k_o: vehicle.k_o,
+                inertia: vehicle.inertia,
+                drag: vehicle.drag,
+            },
+            observers: cfg.observers.enabled.then_some(observers),
+            position_critic: ([inv_mass; 3], cfg.position_critic.r),
+            attitude_critic: (inv_inertia, cfg.attitude_critic.r),
+            filter,
+            max_tilt: cfg.command_filter.max_tilt,
+            roll_extraction: cfg.roll_extraction,
+        };
         Ok(Self {
             vehicle: vehicle.clone(),
             position_critic: CriticSettings {
@@ -539,22 +756,28 @@ impl AdpController {
                     cfg.attitude_critic.error_reference.as_ref(),
                 )),
             },
-            disturbance_observers: DisturbanceObservers::new(vehicle, &cfg.observers),
             observers: cfg.observers.enabled,
             learn_position: learning && cfg.position_critic.learn,
             learn_attitude: learning && cfg.attitude_critic.learn,
-            filter: CommandFilter {
-                natural_frequency: cfg.command_filter.natural_frequency,
-                damping: cfg.command_filter.damping,
-            },
-            max_tilt: cfg.command_filter.max_tilt,
-            roll_extraction: cfg.roll_extraction,
             probing: (learning && cfg.probing.enabled)
                 .then(|| ProbingSignal::new(&cfg.probing, seed)),
             w_c1_0,
             w_c2_0,
             memo: Cell::new(ProbeMemo::default()),
+            law,
         })
+    }
+
+    /// The numbers of its control law.
+    pub fn law(&self) -> &AdpLaw {
+        &self.law
+    }
+
+    /// Whether its whole evaluation is [`adp_law`]: no critic learns and no probing signal is
+    /// added, so the critics' weights are constants and the law is a function of the state alone
+    /// (what a sweep's lanes fly; the learning laws stay scalar).
+    pub fn is_frozen(&self) -> bool {
+        !self.learn_position && !self.learn_attitude && self.probing.is_none()
     }
 
     /// The position critic's settings.
@@ -630,6 +853,10 @@ impl Controller for AdpController {
         Some(Self::weights(state))
     }
 
+    fn as_adp(&self) -> Option<&AdpController> {
+        Some(self)
+    }
+
     fn active_state_len(&self) -> usize {
         // The layout puts the observers and filters first, then W_c1, then W_c2.
         if self.learn_attitude {
@@ -651,111 +878,76 @@ impl Controller for AdpController {
     fn evaluate(&self, input: &ControlInput<'_>, xc: &ControllerState, out: &mut ControlOutput) {
         let v = &self.vehicle;
         let x = input.state;
-        let r = input.reference;
         let xs = xc.as_slice();
-        // z_1 and z_2 are adjacent in the layout.
-        let estimates = if self.observers {
-            self.disturbance_observers.estimates(&xs[layout::Z1..], x)
-        } else {
-            DisturbanceEstimates::default()
-        };
-        let w_c1 = &xs[layout::W_C1..layout::W_C2];
-        let w_c2 = &xs[layout::W_C2..layout::END];
         let probe = self.probe(input.t);
         let probing = self.probing.as_ref().is_some_and(|p| p.active(input.t));
         let sd = out.state_dot.as_mut_slice();
+        let w_c1 = &xs[layout::W_C1..layout::W_C2];
+        let w_c2 = &xs[layout::W_C2..layout::END];
+        let (pwm_cmd, actuation, signals) = adp_law(
+            &self.law,
+            x,
+            input.trig,
+            input.reference,
+            xs,
+            (w_c1, w_c2),
+            &probe,
+            (input.actuator.vehicle, input.actuator.motor_pwm),
+            sd,
+        );
+        out.pwm_cmd = pwm_cmd;
+        out.actuation = actuation;
+        let AdpSignals { e1, e2, .. } = signals;
 
-        // --- Position subsystem (Section 4.1) ---
-        let ep = x.position - r.position;
-        let ev = x.velocity - r.velocity;
-        let e1 = [ep[0], ep[1], ep[2], ev[0], ev[1], ev[2]];
-        // Nominal error drift f_e1 = f_1(x_1) + g_1 F_d - x_1d' = [e_v; -k e_v / m] (eq. 27),
-        // read only by the update law and the HJB residual (a frozen critic between recorded
-        // steps computes its feedback alone and gets zeros).
-        let f_e1 = if self.learn_position || input.residuals {
+        // The critics' learning laws (eqs. 76, 90) and HJB residuals, only where they are read: a
+        // frozen critic between recorded steps gets zero weight rates. The drifts of the nominal
+        // error systems: f_e1 = f_1(x_1) + g_1 F_d - x_1d' = [e_v; -k e_v / m] (eq. 27) and
+        // f_e2 = f_2(x_2) + g_2 tau_d - x_2d'.
+        let c1 = if self.learn_position || input.residuals {
+            let ev = Vector3::new(e1[3], e1[4], e1[5]);
             let drag_ev = drag_acceleration(v, &ev);
-            [ev[0], ev[1], ev[2], drag_ev[0], drag_ev[1], drag_ev[2]]
+            let f_e1 = [ev[0], ev[1], ev[2], drag_ev[0], drag_ev[1], drag_ev[2]];
+            self.position_critic.evaluate_in(
+                &PositionBasis,
+                &e1,
+                &f_e1,
+                w_c1,
+                self.learn_position,
+                input.residuals,
+                &mut sd[layout::W_C1..layout::W_C2],
+            )
         } else {
-            [0.0; 6]
+            sd[layout::W_C1..layout::W_C2].fill(0.0);
+            Default::default()
         };
-        let force_d = steady_state_force(v, &r.velocity, &r.acceleration); // eq. 72
-        let c1 = self.position_critic.evaluate_in(
-            &PositionBasis,
-            &e1,
-            &f_e1,
-            w_c1,
-            self.learn_position,
-            input.residuals,
-            &mut sd[layout::W_C1..layout::W_C2],
-        );
-        let force_e = Vector3::from(c1.feedback); // eq. 75
-        let d_p_hat = estimates.force;
-        let force_r = -d_p_hat; // eq. 71
-        let force = force_d + force_e + force_r + Vector3::new(probe[0], probe[1], probe[2]); // eq. 77
-
-        // --- Attitude resolution (Section 4.2) ---
-        let trig = input.trig;
-        let resolved = resolve_attitude(v, &force, trig, self.roll_extraction, self.max_tilt);
-        // Roll and pitch filter states are adjacent in the layout.
-        let filtered = self.filter.roll_pitch(
-            &xs[layout::ROLL_FILTER..layout::PITCH_FILTER + 2],
-            [resolved.roll, resolved.pitch],
-            [r.yaw, r.yaw_rate, r.yaw_accel],
-            &mut sd[layout::ROLL_FILTER..layout::PITCH_FILTER + 2],
-        );
-        let (att_d, att_d_rate, att_d_acc) = (filtered.attitude, filtered.rate, filtered.accel);
-
-        // --- Attitude subsystem (Section 4.3) ---
-        let (rates_d, rates_d_dot) = desired_body_rates(&att_d, &att_d_rate, &att_d_acc); // eq. 85
-        let torque_d = steady_state_torque(v, &rates_d, &rates_d_dot); // eq. 86
-        let ea = x.attitude - att_d;
-        let ew = x.body_rates - rates_d;
-        let e2 = [ea[0], ea[1], ea[2], ew[0], ew[1], ew[2]];
-        // f_e2 = f_2(x_2) + g_2 tau_d - x_2d' (like f_e1, only where it is read).
-        let mut f_e2 = [0.0; 6];
-        if self.learn_attitude || input.residuals {
-            let angle_rates = trig.euler_rates_from_body_rates() * x.body_rates;
+        let c2 = if self.learn_attitude || input.residuals {
+            let att_d_rate = signals.attitude_ref_rate;
+            let (_, rates_d_dot) = signals.body_rates_ref;
+            let torque_d = signals.torque_d;
+            let angle_rates = input.trig.euler_rates_from_body_rates() * x.body_rates;
             let gyro = gyroscopic_acceleration(v, &x.body_rates);
+            let mut f_e2 = [0.0; 6];
             for k in 0..3 {
                 f_e2[k] = angle_rates[k] - att_d_rate[k];
                 f_e2[k + 3] = gyro[k] + torque_d[k] / v.inertia[k] - rates_d_dot[k];
             }
-        }
-        let c2 = self.attitude_critic.evaluate_in(
-            &AttitudeBasis,
-            &e2,
-            &f_e2,
-            w_c2,
-            self.learn_attitude,
-            input.residuals,
-            &mut sd[layout::W_C2..layout::END],
-        );
-        let torque_e = Vector3::from(c2.feedback); // eq. 89
-        let d_a_hat = estimates.torque;
-        let torque_r = -d_a_hat; // eq. 84
-        let torque = torque_d + torque_e + torque_r + Vector3::new(probe[3], probe[4], probe[5]); // eq. 91
-
-        // --- Mixer (eq. 11 inverted) and what the motors make of it ---
-        out.pwm_cmd = v.pwm_from_wrench(&Wrench {
-            thrust: resolved.thrust,
-            torque,
-        });
-        out.actuation = input.actuator.apply(&out.pwm_cmd);
-
-        // --- Observers (eqs. 70, 83), driven by the applied force and torque ---
-        if self.observers {
-            self.disturbance_observers.state_dot(
-                v,
-                &xs[layout::Z1..layout::Z2 + 3],
-                input,
-                &out.actuation,
-                &mut sd[layout::Z1..layout::Z2 + 3],
-            );
+            self.attitude_critic.evaluate_in(
+                &AttitudeBasis,
+                &e2,
+                &f_e2,
+                w_c2,
+                self.learn_attitude,
+                input.residuals,
+                &mut sd[layout::W_C2..layout::END],
+            )
         } else {
-            sd[layout::Z1..layout::Z2 + 3]
-                .iter_mut()
-                .for_each(|d| *d = 0.0);
-        }
+            sd[layout::W_C2..layout::END].fill(0.0);
+            Default::default()
+        };
+        let d_p_hat = signals.estimates.force;
+        let d_a_hat = signals.estimates.torque;
+        let att_d = signals.attitude_ref;
+        let rates_d = signals.body_rates_ref.0;
 
         if !input.telemetry {
             return;

@@ -1,10 +1,10 @@
 //! Attitude resolution (eqs. 79–82), desired body rates (eq. 85) and the attitude steady-state
 //! input (eq. 86).
 
-use crate::math::DetMath;
 use nalgebra::Vector3;
 
-use crate::model::{AttitudeTrig, Vehicle, gyroscopic_acceleration};
+use crate::math::Real;
+use crate::model::{AttitudeTrig, MassProperties, gyroscopic_acceleration};
 
 /// Which pitch the roll formula of eq. 82 uses (docs/paper.md §3.4).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
@@ -40,42 +40,48 @@ impl RollExtraction {
 
 /// Output of the attitude resolution.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct ResolvedAttitude {
+pub struct ResolvedAttitude<T: Real = f64> {
     /// Total lift T (eq. 79), N.
-    pub thrust: f64,
+    pub thrust: T,
     /// Commanded roll phi_d (eq. 82), rad (before the command filter).
-    pub roll: f64,
+    pub roll: T,
     /// Commanded pitch theta_d (eq. 82), rad (before the command filter).
-    pub pitch: f64,
+    pub pitch: T,
 }
 
 /// Eqs. 79 and 82: the total lift and the roll/pitch that realise the commanded force `F` (eq. 77)
 /// given the vehicle's roll, pitch and yaw. The denominator `F_z + m g` is kept above 5 % of `m g`
 /// so that a commanded free fall does not flip the attitude command; tilt is limited to `max_tilt`.
-pub fn resolve_attitude(
-    vehicle: &Vehicle,
-    force: &Vector3<f64>,
-    attitude: &AttitudeTrig,
+#[inline(always)]
+pub fn resolve_attitude<T: Real>(
+    vehicle: &impl MassProperties<T>,
+    force: &Vector3<T>,
+    attitude: &AttitudeTrig<T>,
     extraction: RollExtraction,
-    max_tilt: f64,
-) -> ResolvedAttitude {
-    let mg = vehicle.mass * vehicle.gravity;
+    max_tilt: T,
+) -> ResolvedAttitude<T> {
+    let mg = vehicle.mass() * vehicle.gravity();
     let lift_z = force[2] + mg;
     let thrust = lift_z / (attitude.cf * attitude.ct);
     let (sp, cp) = (attitude.sp, attitude.cp);
-    let denom = lift_z.max(0.05 * mg);
+    let denom = lift_z.max(T::splat(0.05) * mg);
     let pitch_tan = (force[0] * cp + force[1] * sp) / denom;
-    let pitch = pitch_tan.datan().clamp(-max_tilt, max_tilt);
+    let pitch = pitch_tan.atan().clamp(-max_tilt, max_tilt);
     let c = match extraction {
-        // cos(atan(u)) = 1 / sqrt(1 + u^2) (unless the tilt limit clipped the pitch).
-        RollExtraction::DesiredPitch if pitch.abs() < max_tilt => {
-            1.0 / (1.0 + pitch_tan * pitch_tan).sqrt()
+        RollExtraction::DesiredPitch => {
+            // cos(atan(u)) = 1 / sqrt(1 + u^2), unless the tilt limit clipped the pitch.
+            let unclipped = pitch.abs().lt(max_tilt);
+            let exact = T::one() / (T::one() + pitch_tan * pitch_tan).sqrt();
+            if T::all(unclipped) {
+                exact
+            } else {
+                T::select(unclipped, exact, pitch.cos())
+            }
         }
-        RollExtraction::DesiredPitch => pitch.dcos(),
         RollExtraction::ActualPitch => attitude.ct,
     };
     let roll = (c * (force[0] * sp - force[1] * cp) / denom)
-        .datan()
+        .atan()
         .clamp(-max_tilt, max_tilt);
     ResolvedAttitude {
         thrust,
@@ -86,11 +92,12 @@ pub fn resolve_attitude(
 
 /// Eq. 85 and its derivative: `omega_d = W^-1(Theta_d) Theta_d'` and
 /// `omega_d' = W^-1(Theta_d) Theta_d'' + d/dt(W^-1(Theta_d)) Theta_d'`.
-pub fn desired_body_rates(
-    attitude_d: &Vector3<f64>,
-    attitude_d_rate: &Vector3<f64>,
-    attitude_d_accel: &Vector3<f64>,
-) -> (Vector3<f64>, Vector3<f64>) {
+#[inline(always)]
+pub fn desired_body_rates<T: Real>(
+    attitude_d: &Vector3<T>,
+    attitude_d_rate: &Vector3<T>,
+    attitude_d_accel: &Vector3<T>,
+) -> (Vector3<T>, Vector3<T>) {
     // W^-1 and its derivative do not depend on yaw.
     let trig = AttitudeTrig::roll_pitch(attitude_d[0], attitude_d[1]);
     let m = trig.body_rates_from_euler_rates();
@@ -103,28 +110,32 @@ pub fn desired_body_rates(
 
 /// Eq. 86 (dot restored per docs/paper.md §3.3): `tau_d = g_2^+(x_2d) (x_2d' - f_2(x_2d))`. The
 /// pseudo-inverse of `g_2 = [0; I^-1]` keeps the rate rows: `tau_d = I (omega_d' + I^-1 (omega_d x I omega_d))`.
-pub fn steady_state_torque(
-    vehicle: &Vehicle,
-    rates_d: &Vector3<f64>,
-    rates_d_dot: &Vector3<f64>,
-) -> Vector3<f64> {
+#[inline(always)]
+pub fn steady_state_torque<T: Real>(
+    vehicle: &impl MassProperties<T>,
+    rates_d: &Vector3<T>,
+    rates_d_dot: &Vector3<T>,
+) -> Vector3<T> {
     let gyro = gyroscopic_acceleration(vehicle, rates_d);
+    let inertia = vehicle.inertia();
     Vector3::new(
-        vehicle.inertia[0] * (rates_d_dot[0] - gyro[0]),
-        vehicle.inertia[1] * (rates_d_dot[1] - gyro[1]),
-        vehicle.inertia[2] * (rates_d_dot[2] - gyro[2]),
+        inertia[0] * (rates_d_dot[0] - gyro[0]),
+        inertia[1] * (rates_d_dot[1] - gyro[1]),
+        inertia[2] * (rates_d_dot[2] - gyro[2]),
     )
 }
 
 /// Eq. 72: `F_d = g_1^+(x_1d) (x_1d' - f_1(x_1d)) = m a_d + k v_d`.
-pub fn steady_state_force(
-    vehicle: &Vehicle,
-    velocity_d: &Vector3<f64>,
-    accel_d: &Vector3<f64>,
-) -> Vector3<f64> {
+#[inline(always)]
+pub fn steady_state_force<T: Real>(
+    vehicle: &impl MassProperties<T>,
+    velocity_d: &Vector3<T>,
+    accel_d: &Vector3<T>,
+) -> Vector3<T> {
+    let (mass, drag) = (vehicle.mass(), vehicle.drag());
     Vector3::new(
-        vehicle.mass * accel_d[0] + vehicle.drag[0] * velocity_d[0],
-        vehicle.mass * accel_d[1] + vehicle.drag[1] * velocity_d[1],
-        vehicle.mass * accel_d[2] + vehicle.drag[2] * velocity_d[2],
+        mass * accel_d[0] + drag[0] * velocity_d[0],
+        mass * accel_d[1] + drag[1] * velocity_d[1],
+        mass * accel_d[2] + drag[2] * velocity_d[2],
     )
 }

@@ -3,6 +3,8 @@
 //! Every basis term depends on at most two error components, so the gradient nabla phi_c is a
 //! matrix with at most two non-zeros per row. The critics never form the dense N×6 matrix.
 
+use crate::math::Real;
+
 /// One basis term `e_i^a * e_j^b` (with `b = 0` it depends on `e_i` alone).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Monomial {
@@ -50,15 +52,15 @@ impl Monomial {
     /// single-variable term), from a table `pw[i][k] = e_i^k` (k = 0..=4) computed once per
     /// evaluation for all terms.
     #[inline(always)]
-    pub fn gradient_from_powers(&self, pw: &[[f64; 5]; 6]) -> (f64, f64) {
+    pub fn gradient_from_powers<T: Real>(&self, pw: &[[T; 5]; 6]) -> (T, T) {
         let (i, j) = (self.i as usize, self.j as usize);
         let (a, b) = (self.a as usize, self.b as usize);
         if b == 0 {
-            (a as f64 * pw[i][a - 1], 0.0)
+            (T::splat(a as f64) * pw[i][a - 1], T::zero())
         } else {
             (
-                a as f64 * pw[i][a - 1] * pw[j][b],
-                b as f64 * pw[i][a] * pw[j][b - 1],
+                T::splat(a as f64) * pw[i][a - 1] * pw[j][b],
+                T::splat(b as f64) * pw[i][a] * pw[j][b - 1],
             )
         }
     }
@@ -86,12 +88,12 @@ impl Monomial {
 
 /// The table `pw[i][k] = e_i^k`, k = 0..=4.
 #[inline(always)]
-pub fn power_table(e: &[f64; 6]) -> [[f64; 5]; 6] {
-    let mut pw = [[1.0; 5]; 6];
+pub fn power_table<T: Real>(e: &[T; 6]) -> [[T; 5]; 6] {
+    let mut pw = [[T::one(); 5]; 6];
     for (row, x) in pw.iter_mut().zip(e) {
         row[1] = *x;
-        row[2] = x * x;
-        row[3] = row[2] * x;
+        row[2] = *x * *x;
+        row[3] = row[2] * *x;
         row[4] = row[2] * row[2];
     }
     pw
@@ -121,11 +123,11 @@ pub trait Basis<const N: usize> {
     /// The terms.
     fn terms(&self) -> &[Monomial; N];
     /// The non-zero entries `(d/de_i, d/de_j)` of every term's gradient at `e`.
-    fn gradients(&self, e: &[f64; 6]) -> [(f64, f64); N];
+    fn gradients<T: Real>(&self, e: &[T; 6]) -> [(T, T); N];
     /// `nabla phi_c^T w` (a 6-vector) from the gradients.
-    fn gradient_transpose_times(&self, grads: &[(f64, f64); N], w: &[f64]) -> [f64; 6];
+    fn gradient_transpose_times<T: Real>(&self, grads: &[(T, T); N], w: &[T]) -> [T; 6];
     /// `nabla phi_c v` (an N-vector) from the gradients.
-    fn gradient_times(&self, grads: &[(f64, f64); N], v: &[f64; 6]) -> [f64; N];
+    fn gradient_times<T: Real>(&self, grads: &[(T, T); N], v: &[T; 6]) -> [T; N];
 }
 
 impl<const N: usize> Basis<N> for [Monomial; N] {
@@ -133,28 +135,28 @@ impl<const N: usize> Basis<N> for [Monomial; N] {
         self
     }
     #[inline]
-    fn gradients(&self, e: &[f64; 6]) -> [(f64, f64); N] {
+    fn gradients<T: Real>(&self, e: &[T; 6]) -> [(T, T); N] {
         let pw = power_table(e);
-        let mut g = [(0.0, 0.0); N];
+        let mut g = [(T::zero(), T::zero()); N];
         for (m, g) in self.iter().zip(g.iter_mut()) {
             *g = m.gradient_from_powers(&pw);
         }
         g
     }
     #[inline]
-    fn gradient_transpose_times(&self, grads: &[(f64, f64); N], w: &[f64]) -> [f64; 6] {
-        let mut out = [0.0; 6];
+    fn gradient_transpose_times<T: Real>(&self, grads: &[(T, T); N], w: &[T]) -> [T; 6] {
+        let mut out = [T::zero(); 6];
         for ((m, g), wk) in self.iter().zip(grads).zip(w) {
-            out[m.i as usize] += wk * g.0;
+            out[m.i as usize] += *wk * g.0;
             if m.b != 0 {
-                out[m.j as usize] += wk * g.1;
+                out[m.j as usize] += *wk * g.1;
             }
         }
         out
     }
     #[inline]
-    fn gradient_times(&self, grads: &[(f64, f64); N], v: &[f64; 6]) -> [f64; N] {
-        let mut out = [0.0; N];
+    fn gradient_times<T: Real>(&self, grads: &[(T, T); N], v: &[T; 6]) -> [T; N] {
+        let mut out = [T::zero(); N];
         for ((m, g), o) in self.iter().zip(grads).zip(out.iter_mut()) {
             *o = g.0 * v[m.i as usize];
             if m.b != 0 {
@@ -174,7 +176,7 @@ macro_rules! static_basis {
                 &$terms
             }
             #[inline(always)]
-            fn gradients(&self, e: &[f64; 6]) -> [(f64, f64); $n] {
+            fn gradients<T: Real>(&self, e: &[T; 6]) -> [(T, T); $n] {
                 let pw = power_table(e);
                 [$({
                     const M: Monomial = $terms[$k];
@@ -182,10 +184,10 @@ macro_rules! static_basis {
                 }),*]
             }
             #[inline(always)]
-            fn gradient_transpose_times(&self, grads: &[(f64, f64); $n], w: &[f64]) -> [f64; 6] {
+            fn gradient_transpose_times<T: Real>(&self, grads: &[(T, T); $n], w: &[T]) -> [T; 6] {
                 // One weight per term (a single bounds check for all of them).
                 let w = &w[..$n];
-                let mut out = [0.0; 6];
+                let mut out = [T::zero(); 6];
                 $({
                     const M: Monomial = $terms[$k];
                     out[M.i as usize] += w[$k] * grads[$k].0;
@@ -196,7 +198,7 @@ macro_rules! static_basis {
                 out
             }
             #[inline(always)]
-            fn gradient_times(&self, grads: &[(f64, f64); $n], v: &[f64; 6]) -> [f64; $n] {
+            fn gradient_times<T: Real>(&self, grads: &[(T, T); $n], v: &[T; 6]) -> [T; $n] {
                 [$({
                     const M: Monomial = $terms[$k];
                     if M.b == 0 {

@@ -7,6 +7,7 @@
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
+use crate::math::Real;
 use crate::settings::{Describe, Range, Setting, Visitor};
 
 /// Settings of the roll/pitch command filter.
@@ -54,45 +55,46 @@ impl Describe for CommandFilterConfig {
 
 /// The desired attitude Theta_d with its first two derivatives.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct FilteredAttitude {
+pub struct FilteredAttitude<T: Real = f64> {
     /// Theta_d = [phi_d, theta_d, psi_d], rad.
-    pub attitude: Vector3<f64>,
+    pub attitude: Vector3<T>,
     /// Its rate, rad/s.
-    pub rate: Vector3<f64>,
+    pub rate: Vector3<T>,
     /// Its acceleration, rad/s².
-    pub accel: Vector3<f64>,
+    pub accel: Vector3<T>,
 }
 
 /// Second-order command filter of one channel.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct CommandFilter {
+pub struct CommandFilter<T: Real = f64> {
     /// Natural frequency w_n, rad/s.
-    pub natural_frequency: f64,
+    pub natural_frequency: T,
     /// Damping ratio zeta.
-    pub damping: f64,
+    pub damping: T,
 }
 
-impl CommandFilter {
+impl<T: Real> CommandFilter<T> {
     /// The filtered acceleration `x_f''` for filter state `(x_f, x_f')` and command `x_cmd`.
-    #[inline]
-    pub fn acceleration(&self, value: f64, rate: f64, command: f64) -> f64 {
+    #[inline(always)]
+    pub fn acceleration(&self, value: T, rate: T, command: T) -> T {
         let w = self.natural_frequency;
-        w * w * (command - value) - 2.0 * self.damping * w * rate
+        w * w * (command - value) - T::splat(2.0) * self.damping * w * rate
     }
 }
 
-impl CommandFilter {
+impl<T: Real> CommandFilter<T> {
     /// Filters the roll and pitch commands (eq. 82's phi_d, theta_d) through two channels whose
     /// states are `state = [phi_f, phi_f', theta_f, theta_f']`, writes their derivatives into
     /// `state_dot` (same layout) and returns Theta_d with its derivatives, yaw `[psi_d, psi_d',
     /// psi_d'']` taken from the reference as it is.
+    #[inline(always)]
     pub fn roll_pitch(
         &self,
-        state: &[f64],
-        command: [f64; 2],
-        yaw: [f64; 3],
-        state_dot: &mut [f64],
-    ) -> FilteredAttitude {
+        state: &[T],
+        command: [T; 2],
+        yaw: [T; 3],
+        state_dot: &mut [T],
+    ) -> FilteredAttitude<T> {
         let roll_acc = self.acceleration(state[0], state[1], command[0]);
         let pitch_acc = self.acceleration(state[2], state[3], command[1]);
         state_dot[..4].copy_from_slice(&[state[1], roll_acc, state[3], pitch_acc]);

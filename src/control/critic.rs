@@ -5,6 +5,26 @@
 //! `G = I^-1` for attitude), so `g^T v = G v[3..6]` and `Xi = g R^-1 g^T` only touches the rate rows.
 
 use super::basis::{Basis, Monomial};
+use crate::math::Real;
+
+/// Eq. 42 (75, 89): `U_E = -1/2 R^-1 g^T nabla phi_c^T W` over a basis, for the input matrix's
+/// diagonal `input_gain` (G) and R's diagonal `r`, in any number type (the lanes of a sweep's
+/// batch run it too).
+#[inline(always)]
+pub fn feedback_input<T: Real, const N: usize>(
+    basis: &impl Basis<N>,
+    e: &[T; 6],
+    w: &[T],
+    input_gain: &[T; 3],
+    r: &[T; 3],
+) -> [T; 3] {
+    let grad = basis.gradient_transpose_times(&basis.gradients(e), w);
+    let mut u = [T::zero(); 3];
+    for k in 0..3 {
+        u[k] = T::splat(-0.5) * input_gain[k] * grad[k + 3] / r[k];
+    }
+    u
+}
 
 /// Settings of one critic.
 #[derive(Clone, Debug, PartialEq)]
@@ -86,12 +106,7 @@ impl<const N: usize> CriticSettings<N> {
     /// Eq. 42 (75, 89): `U_E = -1/2 R^-1 g^T nabla phi_c^T W`, over a given basis.
     #[inline(always)]
     pub fn feedback_input_in(&self, basis: &impl Basis<N>, e: &[f64; 6], w: &[f64]) -> [f64; 3] {
-        let grad = self.value_gradient_in(basis, e, w);
-        let mut u = [0.0; 3];
-        for k in 0..3 {
-            u[k] = -0.5 * self.input_gain[k] * grad[k + 3] / self.r[k];
-        }
-        u
+        feedback_input(basis, e, w, &self.input_gain, &self.r)
     }
 
     /// Evaluates the critic at error `e` with drift `f_e` of the nominal error system (eq. 27), and

@@ -23,7 +23,10 @@ use nalgebra::{SVector, Vector3, Vector4};
 
 use serde::{Deserialize, Deserializer, Serialize};
 
-use crate::model::{AttitudeTrig, RigidBodyState, Vehicle, Wrench, saturate_pwm};
+use crate::math::Real;
+use crate::model::{
+    AttitudeTrig, MassProperties, RigidBodyState, Vehicle, Wrench, saturate_pwm, wrench_from_pwm,
+};
 use crate::reference::ReferenceSample;
 use crate::scenario::ScenarioError;
 use crate::settings::{Describe, Setting, Visitor};
@@ -46,26 +49,20 @@ pub struct Actuator<'a> {
 
 /// The result of sending a PWM command to the motors.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct Actuation {
+pub struct Actuation<T: Real = f64> {
     /// PWM the motors act on (clamped to [0, 1], lagged if the motor model is on).
-    pub pwm: Vector4<f64>,
+    pub pwm: Vector4<T>,
     /// Which commands the saturation clipped.
-    pub saturated: [bool; 4],
+    pub saturated: [T::Mask; 4],
     /// Thrust and torques the rotors produce.
-    pub wrench: Wrench,
+    pub wrench: Wrench<T>,
 }
 
 impl Actuator<'_> {
     /// The wrench the plant receives for a PWM command: the command is clamped to [0, 1]
     /// and, without motor lag, acts at once (eq. 10); with lag the motors' state acts (eq. 9).
     pub fn apply(&self, pwm_cmd: &Vector4<f64>) -> Actuation {
-        let (clamped, saturated) = saturate_pwm(pwm_cmd);
-        let pwm = self.motor_pwm.unwrap_or(clamped);
-        Actuation {
-            pwm,
-            saturated,
-            wrench: self.vehicle.wrench_from_pwm(&pwm),
-        }
+        actuate(self.vehicle, self.motor_pwm, pwm_cmd)
     }
 }
 
@@ -131,6 +128,23 @@ pub struct ControlOutput {
     pub telemetry: ControlTelemetry,
 }
 
+/// What the motors of `vehicle` do with a PWM command: clamp it to [0, 1] and act on it, or on
+/// their lagged `motor_pwm` (eq. 9) when the motor model is on; the rotors' wrench (eq. 11).
+#[inline(always)]
+pub fn actuate<T: Real>(
+    vehicle: &impl MassProperties<T>,
+    motor_pwm: Option<Vector4<T>>,
+    pwm_cmd: &Vector4<T>,
+) -> Actuation<T> {
+    let (clamped, saturated) = saturate_pwm(pwm_cmd);
+    let pwm = motor_pwm.unwrap_or(clamped);
+    Actuation {
+        pwm,
+        saturated,
+        wrench: wrench_from_pwm(vehicle, &pwm),
+    }
+}
+
 /// A trajectory-tracking controller: the template every controller fulfils. `Send`, so that a
 /// simulation moves between threads (a sweep's workers, a Python `Simulation` stepped by any
 /// thread with the GIL released).
@@ -143,6 +157,11 @@ pub trait Controller: Send {
     fn optional_observers(&self) -> Option<&observer::OptionalObservers> {
         None
     }
+    /// The paper's controller, when this is it (a sweep flies frozen ones in lanes).
+    fn as_adp(&self) -> Option<&adp::AdpController> {
+        None
+    }
+
     /// The controller state at t = 0: zeros by default.
     fn initial_state(&self) -> ControllerState {
         ControllerState::zeros()

@@ -10,8 +10,10 @@ use nalgebra::Vector3;
 use serde::{Deserialize, Deserializer, Serialize};
 
 use super::{Actuation, ControlInput};
+use crate::math::Real;
 use crate::model::{
-    RigidBodyState, Vehicle, drag_acceleration, gyroscopic_acceleration, resultant_force_world,
+    AttitudeTrig, MassProperties, RigidBodyState, Vehicle, Wrench, drag_acceleration,
+    gyroscopic_acceleration, resultant_force_world,
 };
 use crate::settings::{Describe, Range, Setting, Visitor};
 
@@ -95,30 +97,30 @@ impl Describe for ObserverConfig {
 
 /// A disturbance observer of one subsystem with `p(x) = L x_rate`.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct DisturbanceObserver {
+pub struct DisturbanceObserver<T: Real = f64> {
     /// Diagonal of L (60 for position, 5 for attitude in the paper).
-    pub gain: Vector3<f64>,
+    pub gain: Vector3<T>,
     /// Diagonal of G (1/m for position, 1/I for attitude).
-    pub input_gain: Vector3<f64>,
+    pub input_gain: Vector3<T>,
 }
 
-impl DisturbanceObserver {
+impl<T: Real> DisturbanceObserver<T> {
     /// `D_hat = z + p(x)`.
-    #[inline]
-    pub fn estimate(&self, z: &Vector3<f64>, rate: &Vector3<f64>) -> Vector3<f64> {
+    #[inline(always)]
+    pub fn estimate(&self, z: &Vector3<T>, rate: &Vector3<T>) -> Vector3<T> {
         z + self.gain.component_mul(rate)
     }
 
     /// `z_dot = -L (f_rate + G (p(x) + U + z))`, with `f_rate` the drift of the rate rows and `U` the
     /// applied input (force or torque).
-    #[inline]
+    #[inline(always)]
     pub fn z_dot(
         &self,
-        z: &Vector3<f64>,
-        rate: &Vector3<f64>,
-        f_rate: &Vector3<f64>,
-        input: &Vector3<f64>,
-    ) -> Vector3<f64> {
+        z: &Vector3<T>,
+        rate: &Vector3<T>,
+        f_rate: &Vector3<T>,
+        input: &Vector3<T>,
+    ) -> Vector3<T> {
         let p = self.gain.component_mul(rate);
         -self
             .gain
@@ -126,7 +128,7 @@ impl DisturbanceObserver {
     }
 
     /// The convergence rate of each axis' estimation error, `lambda(l_D g)` (Theorem 1), 1/s.
-    pub fn convergence_rate(&self) -> Vector3<f64> {
+    pub fn convergence_rate(&self) -> Vector3<T> {
         self.gain.component_mul(&self.input_gain)
     }
 }
@@ -135,20 +137,20 @@ impl DisturbanceObserver {
 /// with their auxiliary states `z_1`, `z_2` at six consecutive entries of the controller state:
 /// the one implementation the paper's controller and every baseline share.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct DisturbanceObservers {
+pub struct DisturbanceObservers<T: Real = f64> {
     /// The position subsystem's observer (eq. 70): estimates d_p, a force in the inertial frame, N.
-    pub position: DisturbanceObserver,
+    pub position: DisturbanceObserver<T>,
     /// The attitude subsystem's observer (eq. 83): estimates d_a, a torque in the body frame, N·m.
-    pub attitude: DisturbanceObserver,
+    pub attitude: DisturbanceObserver<T>,
 }
 
 /// What the observers estimate at one instant.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct DisturbanceEstimates {
+pub struct DisturbanceEstimates<T: Real = f64> {
     /// `d_p_hat`, inertial frame, N.
-    pub force: Vector3<f64>,
+    pub force: Vector3<T>,
     /// `d_a_hat`, body frame, N·m.
-    pub torque: Vector3<f64>,
+    pub torque: Vector3<T>,
 }
 
 impl DisturbanceObservers {
@@ -175,18 +177,6 @@ impl DisturbanceObservers {
         }
     }
 
-    /// `d_p_hat = z_1 + l_1 v` and `d_a_hat = z_2 + l_2 omega` from the state entries `z`
-    /// (`STATE_LEN` of them).
-    #[inline]
-    pub fn estimates(&self, z: &[f64], x: &RigidBodyState) -> DisturbanceEstimates {
-        let z1 = Vector3::new(z[0], z[1], z[2]);
-        let z2 = Vector3::new(z[3], z[4], z[5]);
-        DisturbanceEstimates {
-            force: self.position.estimate(&z1, &x.velocity),
-            torque: self.attitude.estimate(&z2, &x.body_rates),
-        }
-    }
-
     /// `z_1'` (eq. 70) and `z_2'` (eq. 83) into `z_dot`, driven by what the rotors apply: the
     /// resultant force of the actual thrust (eq. 6) and the actual torque.
     #[inline]
@@ -198,10 +188,45 @@ impl DisturbanceObservers {
         actuation: &Actuation,
         z_dot: &mut [f64],
     ) {
-        let x = input.state;
+        self.state_dot_of(
+            vehicle,
+            z,
+            input.state,
+            input.trig,
+            &actuation.wrench,
+            z_dot,
+        );
+    }
+}
+
+impl<T: Real> DisturbanceObservers<T> {
+    /// `d_p_hat = z_1 + l_1 v` and `d_a_hat = z_2 + l_2 omega` from the state entries `z`
+    /// (`STATE_LEN` of them).
+    #[inline(always)]
+    pub fn estimates(&self, z: &[T], x: &RigidBodyState<T>) -> DisturbanceEstimates<T> {
         let z1 = Vector3::new(z[0], z[1], z[2]);
         let z2 = Vector3::new(z[3], z[4], z[5]);
-        let applied_force = resultant_force_world(vehicle, input.trig, actuation.wrench.thrust);
+        DisturbanceEstimates {
+            force: self.position.estimate(&z1, &x.velocity),
+            torque: self.attitude.estimate(&z2, &x.body_rates),
+        }
+    }
+
+    /// [`DisturbanceObservers::state_dot`] for the state `x` with attitude trigonometry `trig` and the
+    /// rotors' applied `wrench`.
+    #[inline(always)]
+    pub fn state_dot_of(
+        &self,
+        vehicle: &impl MassProperties<T>,
+        z: &[T],
+        x: &RigidBodyState<T>,
+        trig: &AttitudeTrig<T>,
+        wrench: &Wrench<T>,
+        z_dot: &mut [T],
+    ) {
+        let z1 = Vector3::new(z[0], z[1], z[2]);
+        let z2 = Vector3::new(z[3], z[4], z[5]);
+        let applied_force = resultant_force_world(vehicle, trig, wrench.thrust);
         let z1_dot = self.position.z_dot(
             &z1,
             &x.velocity,
@@ -212,7 +237,7 @@ impl DisturbanceObservers {
             &z2,
             &x.body_rates,
             &gyroscopic_acceleration(vehicle, &x.body_rates),
-            &actuation.wrench.torque,
+            &wrench.torque,
         );
         z_dot[..3].copy_from_slice(z1_dot.as_slice());
         z_dot[3..6].copy_from_slice(z2_dot.as_slice());

@@ -9,26 +9,26 @@ pub mod helix;
 pub mod hover;
 pub mod lissajous;
 
-use crate::math::DetMath;
+use crate::math::{DetMath, Real};
 use crate::settings::{Describe, Range, Setting, Visitor};
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
 /// The desired trajectory and the derivatives the controller needs at one instant.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
-pub struct ReferenceSample {
+pub struct ReferenceSample<T: Real = f64> {
     /// P_d, m.
-    pub position: Vector3<f64>,
+    pub position: Vector3<T>,
     /// v_d = dP_d/dt, m/s.
-    pub velocity: Vector3<f64>,
+    pub velocity: Vector3<T>,
     /// a_d = d²P_d/dt², m/s².
-    pub acceleration: Vector3<f64>,
+    pub acceleration: Vector3<T>,
     /// psi_d, rad.
-    pub yaw: f64,
+    pub yaw: T,
     /// dpsi_d/dt, rad/s.
-    pub yaw_rate: f64,
+    pub yaw_rate: T,
     /// d²psi_d/dt², rad/s².
-    pub yaw_accel: f64,
+    pub yaw_accel: T,
 }
 
 /// A trajectory the vehicle is asked to follow: the template every reference fulfils.

@@ -4,6 +4,7 @@
 //! [`Simulation::run_until`] (a GUI frame calls these), read [`Simulation::latest`],
 //! [`Simulation::recording`] and [`Simulation::metrics`].
 
+pub mod batch;
 pub mod exogenous;
 pub mod metrics;
 pub mod seeds;
@@ -68,12 +69,7 @@ pub struct PlantState {
 impl PlantState {
     fn add_scaled(&self, k: f64, d: &PlantState) -> PlantState {
         PlantState {
-            body: RigidBodyState {
-                position: self.body.position + d.body.position * k,
-                velocity: self.body.velocity + d.body.velocity * k,
-                attitude: self.body.attitude + d.body.attitude * k,
-                body_rates: self.body.body_rates + d.body.body_rates * k,
-            },
+            body: self.body.add_scaled(k, &d.body),
             motors: self.motors + d.motors * k,
         }
     }

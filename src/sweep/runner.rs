@@ -11,7 +11,9 @@ use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
+use crate::math::lanes::LANES;
 use crate::scenario::Scenario;
+use crate::sim::batch::{self, LaneEnd};
 use crate::sim::exogenous::TableCache;
 use crate::sim::{Metrics, SimError, Simulation};
 
@@ -44,32 +46,91 @@ pub fn run_sample_with(
     stop: &AtomicBool,
     tables: Option<&TableCache>,
 ) -> SampleEnd {
-    let mut sim = match Simulation::new(scenario) {
-        Ok(sim) => sim,
-        Err(e) => return SampleEnd::Failed(0.0, e.to_string()),
-    };
+    match prepare(scenario, tables) {
+        Ok(mut sim) => fly_alone(&mut sim, stop),
+        Err(e) => SampleEnd::Failed(0.0, e),
+    }
+}
+
+/// The simulation of a sample in sweep mode, with the shared tables when they fit.
+fn prepare(scenario: &Scenario, tables: Option<&TableCache>) -> Result<Simulation, String> {
+    let mut sim = Simulation::new(scenario).map_err(|e| e.to_string())?;
     sim.set_sweep_mode(true);
     if let Some(table) = tables.and_then(|t| t.table_for(scenario)) {
         sim.use_exogenous_table(table);
     }
-    let end = scenario.run.duration;
-    let per_second = (1.0 / scenario.integrator.dt).ceil().max(1.0) as u64;
+    Ok(sim)
+}
+
+/// Flies one simulation to its horizon, checking `stop` every simulated second.
+fn fly_alone(sim: &mut Simulation, stop: &AtomicBool) -> SampleEnd {
+    let end = sim.scenario().run.duration;
+    let per_second = (1.0 / sim.dt()).ceil().max(1.0) as u64;
     let mut steps = 0u64;
     while !sim.finished() {
-        if let Err(e) = sim.step() {
-            let message = match &e {
-                SimError::Diverged { .. } => e.to_string(),
-                other => other.to_string(),
-            };
-            return SampleEnd::Failed(sim.time(), message);
+        if sim.step().is_err() {
+            return end_of(sim);
         }
         steps += 1;
         if steps.is_multiple_of(per_second) && stop.load(Ordering::Relaxed) && sim.time() < end {
             return SampleEnd::Stopped;
         }
     }
-    let critics = sim.has_critics();
-    SampleEnd::Done(Box::new(sim.metrics()), critics)
+    end_of(sim)
+}
+
+/// How a flown simulation ended: its metrics, or where and why it failed.
+fn end_of(sim: &Simulation) -> SampleEnd {
+    match sim.failure() {
+        Some(e) => SampleEnd::Failed(sim.time(), e.to_string()),
+        None => SampleEnd::Done(Box::new(sim.metrics()), sim.has_critics()),
+    }
+}
+
+/// Flies several samples' scenarios: those that can share lanes together
+/// ([`crate::sim::batch`]: the same bits as alone), the others alone.
+pub fn run_samples_with(
+    scenarios: &[&Scenario],
+    stop: &AtomicBool,
+    tables: Option<&TableCache>,
+) -> Vec<SampleEnd> {
+    let mut ends: Vec<Option<SampleEnd>> = scenarios.iter().map(|_| None).collect();
+    let mut sims = Vec::new();
+    let mut which = Vec::new();
+    for (k, scenario) in scenarios.iter().enumerate() {
+        match prepare(scenario, tables) {
+            Ok(sim) if sim.lane_law().is_some() && sims.len() < LANES => {
+                sims.push(sim);
+                which.push(k);
+            }
+            Ok(mut sim) => ends[k] = Some(fly_alone(&mut sim, stop)),
+            Err(e) => ends[k] = Some(SampleEnd::Failed(0.0, e)),
+        }
+    }
+    // One sample alone flies faster without the other three lanes.
+    let batch = if sims.len() > 1 {
+        batch::fly(&mut sims, stop)
+    } else {
+        None
+    };
+    match batch {
+        Some(lane_ends) => {
+            for ((sim, k), end) in sims.iter().zip(&which).zip(lane_ends) {
+                ends[*k] = Some(match end {
+                    LaneEnd::Stopped => SampleEnd::Stopped,
+                    LaneEnd::Done | LaneEnd::Failed => end_of(sim),
+                });
+            }
+        }
+        None => {
+            for (sim, k) in sims.iter_mut().zip(&which) {
+                ends[*k] = Some(fly_alone(sim, stop));
+            }
+        }
+    }
+    ends.into_iter()
+        .map(|e| e.unwrap_or(SampleEnd::Stopped))
+        .collect()
 }
 
 /// Progress of a running sweep.
@@ -207,29 +268,40 @@ pub fn run(spec: &SweepSpec, opts: RunOptions<'_>) -> Result<Results, SweepError
                     if stop.load(Ordering::Relaxed) {
                         break;
                     }
-                    let p = next.fetch_add(1, Ordering::Relaxed);
+                    // A block of consecutive samples: they fly in one batch's lanes.
+                    let p = next.fetch_add(LANES as u64, Ordering::Relaxed);
                     if p >= limit {
                         break;
                     }
-                    let index = index_of(p);
-                    let row = std::panic::catch_unwind(AssertUnwindSafe(|| {
-                        sample_row(sampler, columns, index, stop, tables)
+                    let indices: Vec<u64> =
+                        (p..(p + LANES as u64).min(limit)).map(index_of).collect();
+                    let rows = std::panic::catch_unwind(AssertUnwindSafe(|| {
+                        sample_rows(sampler, columns, &indices, stop, tables)
                     }))
                     .unwrap_or_else(|_| {
-                        Some(failed_row(
-                            index,
-                            columns.len(),
-                            0.0,
-                            "the simulation panicked".into(),
-                        ))
+                        // Which sample panicked: each alone.
+                        indices
+                            .iter()
+                            .map(|index| {
+                                std::panic::catch_unwind(AssertUnwindSafe(|| {
+                                    sample_rows(sampler, columns, &[*index], stop, tables)
+                                        .pop()
+                                        .flatten()
+                                }))
+                                .unwrap_or_else(|_| {
+                                    Some(failed_row(
+                                        *index,
+                                        columns.len(),
+                                        0.0,
+                                        "the simulation panicked".into(),
+                                    ))
+                                })
+                            })
+                            .collect()
                     });
-                    match row {
-                        Some(row) => {
-                            if tx.send(row).is_err() {
-                                break;
-                            }
-                        }
-                        None => break,
+                    let stopped = rows.iter().any(Option::is_none);
+                    if rows.into_iter().flatten().any(|row| tx.send(row).is_err()) || stopped {
+                        break;
                     }
                 }
             });
@@ -295,43 +367,56 @@ fn failed_row(index: u64, n_values: usize, t: f64, why: String) -> SampleRow {
     }
 }
 
-/// Draws and flies sample `index`; `None` if the sweep was stopped while it ran.
-fn sample_row(
+/// Draws and flies the samples `indices` (together where they can share lanes); `None` for a
+/// sample the sweep stopped while it ran.
+fn sample_rows(
     sampler: &Sampler<'_>,
     columns: &[(String, super::spec::ColumnKind)],
-    index: u64,
+    indices: &[u64],
     stop: &AtomicBool,
     tables: &TableCache,
-) -> Option<SampleRow> {
-    let drawn = match sampler.sample(index, columns) {
-        Ok(d) => d,
-        Err(e) => {
-            return Some(failed_row(
+) -> Vec<Option<SampleRow>> {
+    let mut rows: Vec<Option<SampleRow>> = Vec::new();
+    let mut drawn_samples = Vec::new();
+    for &index in indices {
+        match sampler.sample(index, columns) {
+            Ok(d) => {
+                let mut row = failed_row(index, 0, 0.0, String::new());
+                row.group = d.group.clone();
+                row.values = d.values.clone();
+                rows.push(Some(row));
+                drawn_samples.push((rows.len() - 1, d));
+            }
+            Err(e) => rows.push(Some(failed_row(
                 index,
                 columns.len(),
                 0.0,
                 format!("invalid sample: {e}"),
-            ));
+            ))),
         }
-    };
-    let mut row = failed_row(index, 0, 0.0, String::new());
-    row.group = drawn.group.clone();
-    row.values = drawn.values.clone();
-    match run_sample_with(&drawn.scenario, stop, Some(tables)) {
-        SampleEnd::Done(m, critics) => {
-            let learning = drawn.scenario.controller.adp().is_some_and(|c| c.learning);
-            row.metrics = metric_values(&m, critics, learning);
-            row.failure = None;
-        }
-        SampleEnd::Failed(t, why) => {
-            if let Some(last) = row.metrics.last_mut() {
-                *last = Some(t);
-            }
-            row.failure = Some(why);
-        }
-        SampleEnd::Stopped => return None,
     }
-    Some(row)
+    let scenarios: Vec<&Scenario> = drawn_samples.iter().map(|(_, d)| &d.scenario).collect();
+    let ends = run_samples_with(&scenarios, stop, Some(tables));
+    for ((k, drawn), end) in drawn_samples.iter().zip(ends) {
+        let Some(row) = rows[*k].as_mut() else {
+            continue;
+        };
+        match end {
+            SampleEnd::Done(m, critics) => {
+                let learning = drawn.scenario.controller.adp().is_some_and(|c| c.learning);
+                row.metrics = metric_values(&m, critics, learning);
+                row.failure = None;
+            }
+            SampleEnd::Failed(t, why) => {
+                if let Some(last) = row.metrics.last_mut() {
+                    *last = Some(t);
+                }
+                row.failure = Some(why);
+            }
+            SampleEnd::Stopped => rows[*k] = None,
+        }
+    }
+    rows
 }
 
 /// The `k` worst samples: failures first (in index order), then by steady RMS error, largest first.

@@ -1,8 +1,12 @@
-//! Transcendental functions for the simulation core, from the `libm` crate on every target.
+//! Transcendental functions for the simulation core, and the number type of its equations.
 //!
 //! `f64::sin` and friends call the platform's C library natively and Rust's own port in the browser;
-//! they may differ in the last bit. The core uses these instead, so a scenario gives the same bits
-//! natively and in the WASM demo (`sqrt` and the arithmetic operators are exact everywhere).
+//! they may differ in the last bit. The core uses the `libm` crate's instead ([`DetMath`]), and for
+//! the attitude's sines and cosines its own polynomial ([`sin_cos`]), so a scenario gives the same
+//! bits natively and in the WASM demo (`sqrt` and the arithmetic operators are exact everywhere).
+//!
+//! [`Real`] is the number type the closed loop's equations are written over: `f64` for one run,
+//! [`lanes::F64x4`] for four samples of a sweep at once.
 
 /// Deterministic transcendental functions of `f64`.
 pub trait DetMath: Sized {
@@ -61,6 +65,103 @@ impl DetMath for f64 {
 
 pub mod lanes;
 
+/// 1/n! for the Taylor polynomials of [`sin_cos_kernel`] (n! is exact in `f64` up to 22!, so each
+/// coefficient is the correctly rounded quotient).
+const fn inv_factorial(n: u32) -> f64 {
+    let mut f = 1.0;
+    let mut k = 2;
+    while k <= n {
+        f *= k as f64;
+        k += 1;
+    }
+    1.0 / f
+}
+
+/// sin x and cos x for |x| <= pi/4 by their Taylor polynomials through x^17 and x^16 (the first
+/// omitted term is below 1e-18 of the value there), in any number type: the lanes of a sweep's
+/// batch evaluate it side by side. Errors stay within about an ulp: `sin x = x + x z S(z)` adds the
+/// small correction last, and `cos x = 1 - z/2 + z^2 C(z)` keeps the rounding error of `1 - z/2`
+/// (exact by Sterbenz's lemma for w in [1/2, 2]) and adds it back.
+#[inline(always)]
+pub fn sin_cos_kernel<T: Real>(x: T) -> (T, T) {
+    /// S(z): the coefficients of x^17, x^15, ..., x^3, highest first.
+    const S: [f64; 8] = [
+        inv_factorial(17),
+        -inv_factorial(15),
+        inv_factorial(13),
+        -inv_factorial(11),
+        inv_factorial(9),
+        -inv_factorial(7),
+        inv_factorial(5),
+        -inv_factorial(3),
+    ];
+    /// C(z): the coefficients of x^16, x^14, ..., x^4, highest first.
+    const C: [f64; 7] = [
+        inv_factorial(16),
+        -inv_factorial(14),
+        inv_factorial(12),
+        -inv_factorial(10),
+        inv_factorial(8),
+        -inv_factorial(6),
+        inv_factorial(4),
+    ];
+    let z = x * x;
+    let mut s = T::splat(S[0]);
+    for k in S.iter().skip(1) {
+        s = s * z + T::splat(*k);
+    }
+    // Below 2^-27, x^3/6 is under half an ulp of x: sin x = x (which keeps the sign of -0).
+    let sin = T::select(x.abs().lt(T::splat(7.450580596923828e-9)), x, x + x * z * s);
+    let mut q = T::splat(C[0]);
+    for k in C.iter().skip(1) {
+        q = q * z + T::splat(*k);
+    }
+    let hz = T::splat(0.5) * z;
+    let w = T::one() - hz;
+    let cos = w + (((T::one() - w) - hz) + z * z * q);
+    (sin, cos)
+}
+
+/// pi/4, the largest |x| [`sin_cos_kernel`] takes.
+pub const FRAC_PI_4: f64 = std::f64::consts::FRAC_PI_4;
+
+/// sin x and cos x: [`sin_cos_kernel`] after a Cody–Waite reduction by pi/2 (pi/2 in three
+/// parts of 33, 33 and 53 bits, so that `n` times each of the first two is exact for the
+/// |n| < 2^20 allowed here); beyond |x| = 2^19 (far outside any angle of the closed loop) libm's.
+/// The closed loop's attitude trigonometry ([`Real::sin_cos`]) uses it, because the lanes of a
+/// sweep can evaluate the kernel together and so give the bits of a run.
+#[inline]
+pub fn sin_cos(x: f64) -> (f64, f64) {
+    if x.abs() <= FRAC_PI_4 {
+        return sin_cos_kernel(x);
+    }
+    // (NaN and infinities go to libm too.)
+    if x.abs() < 524288.0 {
+        return reduced_sin_cos(x);
+    }
+    x.dsin_cos()
+}
+
+/// [`sin_cos`] for pi/4 < |x| < 2^19.
+#[inline]
+fn reduced_sin_cos(x: f64) -> (f64, f64) {
+    // pi/2 = PIO2_1 + PIO2_2 + PIO2_3 to 1e-37 (the first two have 33 significant bits).
+    const PIO2_1: f64 = 1.5707963267341256;
+    const PIO2_2: f64 = 6.077100506303966e-11;
+    const PIO2_3: f64 = 2.0222662487959506e-21;
+    // Round to the nearest integer: adding 1.5 * 2^52 leaves no fraction bits.
+    const ROUND: f64 = 6755399441055744.0;
+    let n = (x * std::f64::consts::FRAC_2_PI + ROUND) - ROUND;
+    let r = ((x - n * PIO2_1) - n * PIO2_2) - n * PIO2_3;
+    let (s, c) = sin_cos_kernel(r);
+    match (n as i64) & 3 {
+        0 => (s, c),
+        1 => (c, -s),
+        2 => (-s, -c),
+        _ => (-c, s),
+    }
+}
+
 use std::fmt::Debug;
 use std::ops::{BitAnd, BitOr, Not};
 
@@ -100,7 +201,7 @@ pub trait Real:
         + Not<Output = Self::Mask>;
     /// Every lane equal to `v`.
     fn splat(v: f64) -> Self;
-    /// (sin x, cos x).
+    /// (sin x, cos x): [`sin_cos`] (not libm's: the lanes evaluate its polynomial together).
     fn sin_cos(self) -> (Self, Self);
     /// cos x.
     fn cos(self) -> Self;
@@ -136,7 +237,7 @@ impl Real for f64 {
     }
     #[inline(always)]
     fn sin_cos(self) -> (f64, f64) {
-        self.dsin_cos()
+        sin_cos(self)
     }
     #[inline(always)]
     fn cos(self) -> f64 {
@@ -185,5 +286,47 @@ impl Real for f64 {
     #[inline(always)]
     fn select(mask: bool, a: f64, b: f64) -> f64 {
         if mask { a } else { b }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Distance in units in the last place between two finite doubles of one sign.
+    fn ulps(a: f64, b: f64) -> u64 {
+        if a == b {
+            return 0;
+        }
+        assert_eq!(a.is_sign_negative(), b.is_sign_negative(), "{a} vs {b}");
+        a.to_bits().abs_diff(b.to_bits())
+    }
+
+    /// [`sin_cos`] is faithfully rounded: within one ulp of libm's (itself within an ulp of the
+    /// true value; two faithful roundings of one number are at most an ulp apart), over the
+    /// kernel's range, the reduced range of any attitude, and far out; exact at 0.
+    #[test]
+    fn sin_cos_is_within_an_ulp_of_libm() {
+        let mut worst = 0;
+        // A fixed low-discrepancy walk through each range (no test randomness).
+        for (range, n) in [(FRAC_PI_4, 200_000), (4.0, 200_000), (1e4, 100_000)] {
+            for k in 0..n {
+                let u = (k as f64 * 0.618_033_988_749_894_9).fract() * 2.0 - 1.0;
+                let x = u * range;
+                let (s, c) = sin_cos(x);
+                let (ls, lc) = libm::sincos(x);
+                for (mine, theirs) in [(s, ls), (c, lc)] {
+                    worst = worst.max(ulps(mine, theirs));
+                }
+            }
+        }
+        assert!(worst <= 1, "{worst} ulps from libm");
+        // pi/2's three parts add up to it (to 1e-37; checked in f64 as the sum's rounding).
+        let (s, c) = sin_cos(std::f64::consts::FRAC_PI_2);
+        assert_eq!((s, c), libm::sincos(std::f64::consts::FRAC_PI_2));
+        assert_eq!(sin_cos(0.0), (0.0, 1.0));
+        assert!(sin_cos(-0.0).0.is_sign_negative());
+        assert!(sin_cos(f64::NAN).0.is_nan() && sin_cos(f64::INFINITY).1.is_nan());
+        assert_eq!(sin_cos(1e7), libm::sincos(1e7), "far out: libm's");
     }
 }

@@ -375,7 +375,7 @@ pub struct AttitudeTrig<T: Real = f64> {
 
 impl<T: Real> AttitudeTrig<T> {
     /// The sines and cosines of `[phi, theta, psi]`.
-    #[inline]
+    #[inline(always)]
     pub fn new(attitude: &Vector3<T>) -> Self {
         let (sf, cf) = attitude[0].sin_cos();
         let (st, ct) = attitude[1].sin_cos();
@@ -392,7 +392,7 @@ impl<T: Real> AttitudeTrig<T> {
 
     /// The sines and cosines of roll and pitch only (`sp = 0`, `cp = 1`): enough for eq. 3, eq. 85
     /// and their derivatives, which do not depend on yaw.
-    #[inline]
+    #[inline(always)]
     pub fn roll_pitch(phi: T, theta: T) -> Self {
         let (sf, cf) = phi.sin_cos();
         let (st, ct) = theta.sin_cos();
@@ -407,7 +407,7 @@ impl<T: Real> AttitudeTrig<T> {
     }
 
     /// The body z axis in the inertial frame: the third column of eq. 7.
-    #[inline]
+    #[inline(always)]
     pub fn body_z_world(&self) -> Vector3<T> {
         Vector3::new(
             self.cf * self.st * self.cp + self.sf * self.sp,
@@ -417,7 +417,7 @@ impl<T: Real> AttitudeTrig<T> {
     }
 
     /// Eq. 3, W_B^I.
-    #[inline]
+    #[inline(always)]
     pub fn euler_rates_from_body_rates(&self) -> Matrix3<T> {
         let (sf, cf, st, ct) = (self.sf, self.cf, self.st, self.ct);
         let tt = st / ct;
@@ -426,7 +426,7 @@ impl<T: Real> AttitudeTrig<T> {
     }
 
     /// Eq. 85's matrix, the inverse of eq. 3.
-    #[inline]
+    #[inline(always)]
     pub fn body_rates_from_euler_rates(&self) -> Matrix3<T> {
         let (sf, cf, st, ct) = (self.sf, self.cf, self.st, self.ct);
         let (zero, one) = (T::zero(), T::one());
@@ -434,7 +434,7 @@ impl<T: Real> AttitudeTrig<T> {
     }
 
     /// Time derivative of [`AttitudeTrig::body_rates_from_euler_rates`] along `Theta_dot`.
-    #[inline]
+    #[inline(always)]
     pub fn body_rates_from_euler_rates_dot(&self, attitude_rate: &Vector3<T>) -> Matrix3<T> {
         let (sf, cf, st, ct) = (self.sf, self.cf, self.st, self.ct);
         let (df, dt) = (attitude_rate[0], attitude_rate[1]);

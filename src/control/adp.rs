@@ -15,7 +15,7 @@ use super::basis::{
     ATTITUDE_BASIS, AttitudeBasis, POSITION_BASIS, PositionBasis, weights_of_quadratic_form,
 };
 use super::command_filter::{CommandFilter, CommandFilterConfig};
-use super::critic::{CriticSettings, feedback_input, regressor_scales};
+use super::critic::{CriticNumbers, CriticSettings, feedback_input, regressor_scales};
 use super::observer::{DisturbanceEstimates, DisturbanceObservers, ObserverConfig};
 use super::probing::{ProbingConfig, ProbingSignal};
 use super::riccati::error_riccati;
@@ -445,10 +445,10 @@ pub struct AdpLaw<T: Real = f64> {
     pub model: VehicleCoeffs<T>,
     /// The disturbance observers, when they are on.
     pub observers: Option<DisturbanceObservers<T>>,
-    /// G of the position critic (1/m), its R diagonal.
-    pub position_critic: ([T; 3], [T; 3]),
-    /// G of the attitude critic (1/I), its R diagonal.
-    pub attitude_critic: ([T; 3], [T; 3]),
+    /// The position critic's numbers (G = 1/m).
+    pub position_critic: CriticNumbers<T>,
+    /// The attitude critic's numbers (G = 1/I).
+    pub attitude_critic: CriticNumbers<T>,
     /// The roll/pitch command filter.
     pub filter: CommandFilter<T>,
     /// Largest roll/pitch command, rad.
@@ -472,6 +472,13 @@ impl AdpLaw<F64x4> {
         let v3 =
             |g: &dyn Fn(&AdpLaw) -> Vector3<f64>| Vector3::from_fn(|k, _| f(&|l: &AdpLaw| g(l)[k]));
         let a3 = |g: &dyn Fn(&AdpLaw) -> [f64; 3]| std::array::from_fn(|k| f(&|l| g(l)[k]));
+        let a6 = |g: &dyn Fn(&AdpLaw) -> [f64; 6]| std::array::from_fn(|k| f(&|l| g(l)[k]));
+        let critic = |g: &dyn Fn(&AdpLaw) -> &CriticNumbers| CriticNumbers {
+            input_gain: a3(&|l| g(l).input_gain),
+            r: a3(&|l| g(l).r),
+            q: a6(&|l| g(l).q),
+            alpha_3: f(&|l| g(l).alpha_3),
+        };
         let observer =
             |g: &dyn Fn(&DisturbanceObservers) -> super::observer::DisturbanceObserver| {
                 super::observer::DisturbanceObserver {
@@ -496,8 +503,8 @@ impl AdpLaw<F64x4> {
                 position: observer(&|o| o.position),
                 attitude: observer(&|o| o.attitude),
             }),
-            position_critic: (a3(&|l| l.position_critic.0), a3(&|l| l.position_critic.1)),
-            attitude_critic: (a3(&|l| l.attitude_critic.0), a3(&|l| l.attitude_critic.1)),
+            position_critic: critic(&|l| &l.position_critic),
+            attitude_critic: critic(&|l| &l.attitude_critic),
             filter: CommandFilter {
                 natural_frequency: f(&|l| l.filter.natural_frequency),
                 damping: f(&|l| l.filter.damping),
@@ -567,8 +574,8 @@ pub fn adp_law<T: Real>(
     let ev = x.velocity - r.velocity;
     let e1 = [ep[0], ep[1], ep[2], ev[0], ev[1], ev[2]];
     let force_d = steady_state_force(v, &r.velocity, &r.acceleration); // eq. 72
-    let (gain1, r1) = &law.position_critic;
-    let u1 = feedback_input(&PositionBasis, &e1, w_c1, gain1, r1);
+    let c1 = &law.position_critic;
+    let u1 = feedback_input(&PositionBasis, &e1, w_c1, &c1.input_gain, &c1.r);
     let force_e = Vector3::from(u1); // eq. 75
     let force_r = -estimates.force; // eq. 71
     let force = force_d + force_e + force_r + Vector3::new(probe[0], probe[1], probe[2]); // eq. 77
@@ -590,8 +597,8 @@ pub fn adp_law<T: Real>(
     let ea = x.attitude - att_d;
     let ew = x.body_rates - rates_d;
     let e2 = [ea[0], ea[1], ea[2], ew[0], ew[1], ew[2]];
-    let (gain2, r2) = &law.attitude_critic;
-    let u2 = feedback_input(&AttitudeBasis, &e2, w_c2, gain2, r2);
+    let c2 = &law.attitude_critic;
+    let u2 = feedback_input(&AttitudeBasis, &e2, w_c2, &c2.input_gain, &c2.r);
     let torque_e = Vector3::from(u2); // eq. 89
     let torque_r = -estimates.torque; // eq. 84
     let torque = torque_d + torque_e + torque_r + Vector3::new(probe[3], probe[4], probe[5]); // eq. 91
@@ -628,6 +635,38 @@ pub fn adp_law<T: Real>(
     )
 }
 
+/// The drift of the nominal position error system (eq. 27),
+/// `f_e1 = f_1(x_1) + g_1 F_d - x_1d' = [e_v; -k e_v / m]`, at position error `e1`.
+#[inline(always)]
+pub fn position_error_drift<T: Real>(law: &AdpLaw<T>, e1: &[T; 6]) -> [T; 6] {
+    let ev = Vector3::new(e1[3], e1[4], e1[5]);
+    let drag_ev = drag_acceleration(&law.model, &ev);
+    [ev[0], ev[1], ev[2], drag_ev[0], drag_ev[1], drag_ev[2]]
+}
+
+/// The drift of the nominal attitude error system, `f_e2 = f_2(x_2) + g_2 tau_d - x_2d'`:
+/// `[W(Theta) omega - Theta_d'; gyro(omega) + tau_d / I - omega_d']` (eqs. 3, 13, 86).
+#[inline(always)]
+pub fn attitude_error_drift<T: Real>(
+    law: &AdpLaw<T>,
+    x: &RigidBodyState<T>,
+    trig: &AttitudeTrig<T>,
+    signals: &AdpSignals<T>,
+) -> [T; 6] {
+    let att_d_rate = signals.attitude_ref_rate;
+    let (_, rates_d_dot) = signals.body_rates_ref;
+    let torque_d = signals.torque_d;
+    let angle_rates = trig.euler_rates_from_body_rates() * x.body_rates;
+    let gyro = gyroscopic_acceleration(&law.model, &x.body_rates);
+    let inertia = law.model.inertia;
+    let mut f_e2 = [T::zero(); 6];
+    for k in 0..3 {
+        f_e2[k] = angle_rates[k] - att_d_rate[k];
+        f_e2[k + 3] = gyro[k] + torque_d[k] / inertia[k] - rates_d_dot[k];
+    }
+    f_e2
+}
+
 /// Memo of the time-only inputs (probing) for the two most recent instants: RK4 evaluates each
 /// instant twice.
 #[derive(Clone, Copy, Debug)]
@@ -649,7 +688,6 @@ impl Default for ProbeMemo {
 /// The robust approximate-optimal controller.
 #[derive(Clone, Debug)]
 pub struct AdpController {
-    vehicle: Vehicle,
     position_critic: CriticSettings<POSITION_BASIS_LEN>,
     attitude_critic: CriticSettings<ATTITUDE_BASIS_LEN>,
     observers: bool,
@@ -720,14 +758,23 @@ impl AdpController {
                 drag: vehicle.drag,
             },
             observers: cfg.observers.enabled.then_some(observers),
-            position_critic: ([inv_mass; 3], cfg.position_critic.r),
-            attitude_critic: (inv_inertia, cfg.attitude_critic.r),
+            position_critic: CriticNumbers {
+                input_gain: [inv_mass; 3],
+                r: cfg.position_critic.r,
+                q: cfg.position_critic.q,
+                alpha_3: cfg.alpha_3,
+            },
+            attitude_critic: CriticNumbers {
+                input_gain: inv_inertia,
+                r: cfg.attitude_critic.r,
+                q: cfg.attitude_critic.q,
+                alpha_3: cfg.alpha_3,
+            },
             filter,
             max_tilt: cfg.command_filter.max_tilt,
             roll_extraction: cfg.roll_extraction,
         };
         Ok(Self {
-            vehicle: vehicle.clone(),
             position_critic: CriticSettings {
                 basis: POSITION_BASIS,
                 q: cfg.position_critic.q,
@@ -876,7 +923,6 @@ impl Controller for AdpController {
     }
 
     fn evaluate(&self, input: &ControlInput<'_>, xc: &ControllerState, out: &mut ControlOutput) {
-        let v = &self.vehicle;
         let x = input.state;
         let xs = xc.as_slice();
         let probe = self.probe(input.t);
@@ -900,13 +946,9 @@ impl Controller for AdpController {
         let AdpSignals { e1, e2, .. } = signals;
 
         // The critics' learning laws (eqs. 76, 90) and HJB residuals, only where they are read: a
-        // frozen critic between recorded steps gets zero weight rates. The drifts of the nominal
-        // error systems: f_e1 = f_1(x_1) + g_1 F_d - x_1d' = [e_v; -k e_v / m] (eq. 27) and
-        // f_e2 = f_2(x_2) + g_2 tau_d - x_2d'.
+        // frozen critic between recorded steps gets zero weight rates.
         let c1 = if self.learn_position || input.residuals {
-            let ev = Vector3::new(e1[3], e1[4], e1[5]);
-            let drag_ev = drag_acceleration(v, &ev);
-            let f_e1 = [ev[0], ev[1], ev[2], drag_ev[0], drag_ev[1], drag_ev[2]];
+            let f_e1 = position_error_drift(&self.law, &e1);
             self.position_critic.evaluate_in(
                 &PositionBasis,
                 &e1,
@@ -921,16 +963,7 @@ impl Controller for AdpController {
             Default::default()
         };
         let c2 = if self.learn_attitude || input.residuals {
-            let att_d_rate = signals.attitude_ref_rate;
-            let (_, rates_d_dot) = signals.body_rates_ref;
-            let torque_d = signals.torque_d;
-            let angle_rates = input.trig.euler_rates_from_body_rates() * x.body_rates;
-            let gyro = gyroscopic_acceleration(v, &x.body_rates);
-            let mut f_e2 = [0.0; 6];
-            for k in 0..3 {
-                f_e2[k] = angle_rates[k] - att_d_rate[k];
-                f_e2[k + 3] = gyro[k] + torque_d[k] / v.inertia[k] - rates_d_dot[k];
-            }
+            let f_e2 = attitude_error_drift(&self.law, x, input.trig, &signals);
             self.attitude_critic.evaluate_in(
                 &AttitudeBasis,
                 &e2,

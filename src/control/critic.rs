@@ -26,6 +26,95 @@ pub fn feedback_input<T: Real, const N: usize>(
     u
 }
 
+/// The numbers of a critic that its feedback and HJB residual read, in any number type.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CriticNumbers<T: Real = f64> {
+    /// Diagonal of G (the rate rows of the input matrix g).
+    pub input_gain: [T; 3],
+    /// Diagonal of R.
+    pub r: [T; 3],
+    /// Diagonal of Q.
+    pub q: [T; 6],
+    /// alpha_3 of the stabilising switch (eq. 46).
+    pub alpha_3: T,
+}
+
+/// What [`residual_in`] computes.
+#[derive(Clone, Copy, Debug)]
+pub struct CriticResidual<T: Real, const N: usize> {
+    /// The basis gradients' non-zero entries at `e`.
+    pub grads: [(T, T); N],
+    /// U_E (eq. 42).
+    pub feedback: [T; 3],
+    /// `sigma = nabla phi_c (f_e + g U_E)`.
+    pub sigma: [T; N],
+    /// `Xi nabla J = g R^-1 g^T e` (rate rows only).
+    pub xi_grad_j: [T; 6],
+    /// The HJB residual e_c (eq. 43).
+    pub hjb_residual: T,
+    /// The stabilising switch Pi (eq. 46).
+    pub pi: T::Mask,
+}
+
+/// A critic's feedback U_E (eq. 42), its HJB residual `e_c = e^T Q e + W^T sigma + U_E^T R U_E`
+/// (eq. 43) with `sigma = nabla phi_c (f_e + g U_E)`, and the stabilising switch: Pi = 0 iff
+/// `nabla J^T (f_e + g U_E) + alpha_3 nabla J^T g g^T nabla J < 0` with `J = 1/2 e^T e` (eq. 46), at
+/// error `e` with nominal drift `f_e` (eq. 27). In any number type (a sweep's lanes compute the
+/// residuals of their recorded steps with it).
+#[inline(always)]
+pub fn residual_in<T: Real, const N: usize>(
+    basis: &impl Basis<N>,
+    e: &[T; 6],
+    f_e: &[T; 6],
+    w: &[T],
+    c: &CriticNumbers<T>,
+) -> CriticResidual<T, N> {
+    let grads = basis.gradients(e);
+    let value_grad = basis.gradient_transpose_times(&grads, w);
+    // Eq. 42: U_E = -1/2 R^-1 g^T nabla V.
+    let mut u = [T::zero(); 3];
+    for k in 0..3 {
+        u[k] = T::splat(-0.5) * c.input_gain[k] * value_grad[k + 3] / c.r[k];
+    }
+    // Nominal closed-loop error rate f_e + g U_E.
+    let mut e_dot = *f_e;
+    for k in 0..3 {
+        e_dot[k + 3] += c.input_gain[k] * u[k];
+    }
+    // Xi nabla J = g R^-1 g^T e (rate rows only).
+    let mut xi_grad_j = [T::zero(); 6];
+    let mut gt_grad_j_sq = T::zero();
+    for k in 0..3 {
+        let gk = c.input_gain[k];
+        xi_grad_j[k + 3] = gk * gk * e[k + 3] / c.r[k];
+        gt_grad_j_sq += (gk * e[k + 3]) * (gk * e[k + 3]);
+    }
+    let mut state_cost = T::zero();
+    let mut input_cost = T::zero();
+    let mut lyapunov_rate = T::zero();
+    for k in 0..6 {
+        state_cost += c.q[k] * e[k] * e[k];
+        lyapunov_rate += e[k] * e_dot[k];
+    }
+    for k in 0..3 {
+        input_cost += c.r[k] * u[k] * u[k];
+    }
+    let pi = (lyapunov_rate + c.alpha_3 * gt_grad_j_sq).ge(T::zero());
+    let sigma = basis.gradient_times(&grads, &e_dot);
+    let mut w_sigma = T::zero();
+    for (s, wk) in sigma.iter().zip(w) {
+        w_sigma += *wk * *s;
+    }
+    CriticResidual {
+        grads,
+        feedback: u,
+        sigma,
+        xi_grad_j,
+        hjb_residual: state_cost + w_sigma + input_cost,
+        pi,
+    }
+}
+
 /// Settings of one critic.
 #[derive(Clone, Debug, PartialEq)]
 pub struct CriticSettings<const N: usize> {
@@ -168,48 +257,25 @@ impl<const N: usize> CriticSettings<N> {
                 pi: false,
             };
         }
-        let grads = basis.gradients(e);
-        let value_grad = basis.gradient_transpose_times(&grads, w);
-        // Eq. 42: U_E = -1/2 R^-1 g^T nabla V.
-        let mut u = [0.0; 3];
-        for k in 0..3 {
-            u[k] = -0.5 * self.input_gain[k] * value_grad[k + 3] / self.r[k];
-        }
-        // Nominal closed-loop error rate f_e + g U_E.
-        let mut e_dot = *f_e;
-        for k in 0..3 {
-            e_dot[k + 3] += self.input_gain[k] * u[k];
-        }
-        // Xi nabla J = g R^-1 g^T e (rate rows only).
-        let mut xi_grad_j = [0.0; 6];
-        let mut gt_grad_j_sq = 0.0;
-        for k in 0..3 {
-            let gk = self.input_gain[k];
-            xi_grad_j[k + 3] = gk * gk * e[k + 3] / self.r[k];
-            gt_grad_j_sq += (gk * e[k + 3]) * (gk * e[k + 3]);
-        }
-        let mut state_cost = 0.0;
-        let mut input_cost = 0.0;
-        let mut lyapunov_rate = 0.0;
-        for k in 0..6 {
-            state_cost += self.q[k] * e[k] * e[k];
-            lyapunov_rate += e[k] * e_dot[k];
-        }
-        for k in 0..3 {
-            input_cost += self.r[k] * u[k] * u[k];
-        }
-        let pi = lyapunov_rate + self.alpha_3 * gt_grad_j_sq >= 0.0;
-
-        // sigma = nabla phi_c (f_e + g U_E), W^T sigma and |sigma|^2.
-        let sigma = basis.gradient_times(&grads, &e_dot);
-        let mut w_sigma = 0.0;
-        let mut sigma_sq = 0.0;
+        let r = residual_in(
+            basis,
+            e,
+            f_e,
+            w,
+            &CriticNumbers {
+                input_gain: self.input_gain,
+                r: self.r,
+                q: self.q,
+                alpha_3: self.alpha_3,
+            },
+        );
+        let (grads, u, hjb_residual, pi) = (r.grads, r.feedback, r.hjb_residual, r.pi);
+        let (sigma, xi_grad_j) = (r.sigma, r.xi_grad_j);
         // |d sigma|^2 = sum d_k^2 sigma_k^2 (d_k = 1 for the paper's law).
-        for ((s, wk), r) in sigma.iter().zip(w).zip(&self.term_rate) {
-            w_sigma += wk * s;
+        let mut sigma_sq = 0.0;
+        for (s, r) in sigma.iter().zip(&self.term_rate) {
             sigma_sq += r * s * s;
         }
-        let hjb_residual = state_cost + w_sigma + input_cost;
 
         if learn {
             let norm = sigma_sq + 1.0;

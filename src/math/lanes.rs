@@ -147,14 +147,14 @@ impl Real for F64x4 {
     }
     #[inline(always)]
     fn sin_cos(self) -> (Self, Self) {
-        // One call per lane, spelled out: an array `map` would be an out-of-line call that
-        // leaves the AVX2 build of a batch's step.
-        let [a, b, c, d] = self.0;
-        let (sa, ca) = a.dsin_cos();
-        let (sb, cb) = b.dsin_cos();
-        let (sc, cc) = c.dsin_cos();
-        let (sd, cd) = d.dsin_cos();
-        (Self([sa, sb, sc, sd]), Self([ca, cb, cc, cd]))
+        let small = self.0.iter().all(|x| x.abs() <= super::FRAC_PI_4);
+        if small {
+            // The kernel in every lane at once: what `super::sin_cos` computes for each.
+            super::sin_cos_kernel(self)
+        } else {
+            let [a, b, c, d] = self.0.map(super::sin_cos);
+            (Self([a.0, b.0, c.0, d.0]), Self([a.1, b.1, c.1, d.1]))
+        }
     }
     #[inline(always)]
     fn cos(self) -> Self {
@@ -238,8 +238,15 @@ mod tests {
         same(-a, &|i| -a.0[i]);
         same(Real::sqrt(a), &|i| a.0[i].sqrt());
         same(Real::atan(a), &|i| libm::atan(a.0[i]));
-        same(Real::sin_cos(a).0, &|i| libm::sincos(a.0[i]).0);
-        same(Real::sin_cos(a).1, &|i| libm::sincos(a.0[i]).1);
+        same(Real::sin_cos(a).0, &|i| crate::math::sin_cos(a.0[i]).0);
+        same(Real::sin_cos(a).1, &|i| crate::math::sin_cos(a.0[i]).1);
+        let small = F64x4([0.5, -0.0, -0.78, 1e-300]);
+        same(Real::sin_cos(small).0, &|i| {
+            crate::math::sin_cos(small.0[i]).0
+        });
+        same(Real::sin_cos(small).1, &|i| {
+            crate::math::sin_cos(small.0[i]).1
+        });
         same(Real::max(a, b), &|i| a.0[i].max(b.0[i]));
         let lo = F64x4::splat(-1.0);
         let hi = F64x4::splat(1.0);

@@ -10,17 +10,20 @@
 //! same step and horizon in every lane (any parameter may differ: masses, gains, weights,
 //! disturbance phases). Any other sample flies alone ([`Simulation::lane_law`] says which).
 
+use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use nalgebra::{Vector3, Vector4};
 
 use super::Simulation;
-use crate::control::adp::{AdpLaw, AdpSignals, adp_law, layout};
-use std::sync::Arc;
-
+use crate::control::adp::{
+    AdpLaw, AdpSignals, adp_law, attitude_error_drift, layout, position_error_drift,
+};
+use crate::control::basis::{AttitudeBasis, PositionBasis};
+use crate::control::critic::residual_in;
 use crate::control::{Actuation, ControllerState};
 use crate::math::Real;
-use crate::math::lanes::{F64x4, LANES};
+use crate::math::lanes::{F64x4, LANES, Mask4};
 use crate::model::{AttitudeTrig, RigidBodyState, VehicleCoeffs, rigid_body_derivative_trig};
 use crate::reference::ReferenceSample;
 use crate::telemetry::{ATTITUDE_BASIS_LEN, POSITION_BASIS_LEN};
@@ -77,11 +80,6 @@ fn gather3(v: [&Vector3<f64>; LANES]) -> Vector3<F64x4> {
     Vector3::from_fn(|k, _| F64x4::from_fn(|i| v[i][k]))
 }
 
-#[inline(always)]
-fn gather(v: [f64; LANES]) -> F64x4 {
-    F64x4(v)
-}
-
 fn gather_body(b: [&RigidBodyState; LANES]) -> RigidBodyState<F64x4> {
     RigidBodyState {
         position: gather3(b.map(|b| &b.position)),
@@ -100,11 +98,17 @@ fn lane_body(b: &RigidBodyState<F64x4>, i: usize) -> RigidBodyState {
     }
 }
 
+/// The reference and the compound disturbances (force, torque) of one instant.
+type Signals = (ReferenceSample, Vector3<f64>, Vector3<f64>);
+
 /// The exogenous signals of one instant, per lane.
+#[derive(Clone, Copy)]
 struct Exogenous {
     reference: ReferenceSample<F64x4>,
     d_p: Vector3<F64x4>,
     d_a: Vector3<F64x4>,
+    /// The same, lane by lane.
+    each: [Signals; LANES],
 }
 
 /// What one evaluation of the closed loop gives in every lane.
@@ -134,51 +138,59 @@ struct Lanes<'a> {
     w_c2: [F64x4; ATTITUDE_BASIS_LEN],
     /// Whether every lane looks its reference and disturbance up in one shared table.
     shared_table: bool,
+    /// The exogenous signals last looked up, and the bits of their time.
+    last_exogenous: Option<(u64, Exogenous)>,
 }
 
 impl Lanes<'_> {
     /// The exogenous signals at `t`, from each live lane's own simulation (its memo or table);
     /// a lane that is not live repeats a live one's.
     fn exogenous(&mut self, t: f64) -> Exogenous {
+        let bits = t.to_bits();
+        if let Some((at, ex)) = &self.last_exogenous
+            && *at == bits
+        {
+            // The end of the last step is the start of this one.
+            return *ex;
+        }
         let fallback = self.live.iter().position(|l| *l).unwrap_or(0);
+        let mut each = [(
+            ReferenceSample::default(),
+            Vector3::zeros(),
+            Vector3::zeros(),
+        ); LANES];
         if self.shared_table {
             // The same table gives every lane the same values: one lookup.
-            let (r, d_p, d_a) = self.sims[self.of_lane[fallback]].exogenous(t);
-            let s = F64x4::splat;
-            let s3 = |v: Vector3<f64>| v.map(s);
-            return Exogenous {
-                reference: ReferenceSample {
-                    position: s3(r.position),
-                    velocity: s3(r.velocity),
-                    acceleration: s3(r.acceleration),
-                    yaw: s(r.yaw),
-                    yaw_rate: s(r.yaw_rate),
-                    yaw_accel: s(r.yaw_accel),
-                },
-                d_p: s3(d_p),
-                d_a: s3(d_a),
-            };
+            each = [self.sims[self.of_lane[fallback]].exogenous(t); LANES];
+        } else {
+            for (lane, v) in each.iter_mut().enumerate() {
+                let from = if self.live[lane] { lane } else { fallback };
+                *v = self.sims[self.of_lane[from]].exogenous(t);
+            }
         }
-        let mut r = [ReferenceSample::default(); LANES];
-        let mut d_p = [Vector3::zeros(); LANES];
-        let mut d_a = [Vector3::zeros(); LANES];
-        for lane in 0..LANES {
-            let from = if self.live[lane] { lane } else { fallback };
-            let sim = &mut self.sims[self.of_lane[from]];
-            (r[lane], d_p[lane], d_a[lane]) = sim.exogenous(t);
-        }
-        Exogenous {
+        let v3 = |f: &dyn Fn(&Signals) -> Vector3<f64>| {
+            let v = each.map(|e| f(&e));
+            Vector3::new(
+                F64x4([v[0][0], v[1][0], v[2][0], v[3][0]]),
+                F64x4([v[0][1], v[1][1], v[2][1], v[3][1]]),
+                F64x4([v[0][2], v[1][2], v[2][2], v[3][2]]),
+            )
+        };
+        let ex = Exogenous {
             reference: ReferenceSample {
-                position: gather3(std::array::from_fn(|i| &r[i].position)),
-                velocity: gather3(std::array::from_fn(|i| &r[i].velocity)),
-                acceleration: gather3(std::array::from_fn(|i| &r[i].acceleration)),
-                yaw: gather(r.map(|r| r.yaw)),
-                yaw_rate: gather(r.map(|r| r.yaw_rate)),
-                yaw_accel: gather(r.map(|r| r.yaw_accel)),
+                position: v3(&|e| e.0.position),
+                velocity: v3(&|e| e.0.velocity),
+                acceleration: v3(&|e| e.0.acceleration),
+                yaw: F64x4(each.map(|e| e.0.yaw)),
+                yaw_rate: F64x4(each.map(|e| e.0.yaw_rate)),
+                yaw_accel: F64x4(each.map(|e| e.0.yaw_accel)),
             },
-            d_p: gather3(std::array::from_fn(|i| &d_p[i])),
-            d_a: gather3(std::array::from_fn(|i| &d_a[i])),
-        }
+            d_p: v3(&|e| e.1),
+            d_a: v3(&|e| e.2),
+            each,
+        };
+        self.last_exogenous = Some((bits, ex));
+        ex
     }
 
     /// The closed loop's derivative at one instant in every lane: the same functions as
@@ -222,18 +234,39 @@ impl Lanes<'_> {
         }
     }
 
+    /// The critics' HJB residuals and switches (eqs. 43, 46) of an evaluation, as the scalar
+    /// controller computes them on recorded steps.
+    #[inline(always)]
+    fn residuals(&self, body: &RigidBodyState<F64x4>, e: &Evaluation) -> [(F64x4, Mask4); 2] {
+        let law = &self.law;
+        let s = &e.signals;
+        let f_e1 = position_error_drift(law, &s.e1);
+        let f_e2 = attitude_error_drift(law, body, &e.trig, s);
+        let c1 = residual_in(
+            &PositionBasis,
+            &s.e1,
+            &f_e1,
+            &self.w_c1,
+            &law.position_critic,
+        );
+        let c2 = residual_in(
+            &AttitudeBasis,
+            &s.e2,
+            &f_e2,
+            &self.w_c2,
+            &law.attitude_critic,
+        );
+        [(c1.hjb_residual, c1.pi), (c2.hjb_residual, c2.pi)]
+    }
+
     /// Stage 1's per-sample work, as [`Simulation::step`] does it: the controller's output and
-    /// telemetry into each live simulation, its sample, its metrics.
-    fn publish(&mut self, e: &Evaluation, ex: &Exogenous, t: f64, record: bool) {
+    /// telemetry into each live simulation, its sample, its metrics. `residuals` on recorded
+    /// steps.
+    fn publish(&mut self, e: &Evaluation, ex: &Exogenous, residuals: Option<[(F64x4, Mask4); 2]>) {
         for lane in (0..LANES).filter(|l| self.live[*l]) {
             let sim = &mut self.sims[self.of_lane[lane]];
             let x = sim.plant;
-            if record {
-                // The HJB residuals and switches the metrics read on recorded steps come from
-                // the scalar law (the lanes compute the feedback only): the same output besides.
-                let xc = sim.ctrl;
-                sim.evaluate_at(t, &x, &xc, None, true, true);
-            } else {
+            {
                 let o = &mut sim.out;
                 o.pwm_cmd = Vector4::from_fn(|k, _| e.pwm_cmd[k].0[lane]);
                 o.actuation.pwm = Vector4::from_fn(|k, _| e.actuation.pwm[k].0[lane]);
@@ -244,38 +277,23 @@ impl Lanes<'_> {
                 let tel = &mut o.telemetry;
                 tel.d_p_hat = lane3(&s.estimates.force, lane);
                 tel.d_a_hat = lane3(&s.estimates.torque, lane);
-                tel.attitude_ref = lane3(&s.attitude_ref, lane);
-                tel.body_rates_ref = lane3(&s.body_rates_ref.0, lane);
+                // (Sweep mode's sample holds neither the attitude references nor the force, so
+                // neither they nor the attitude's sines and cosines are written back.)
                 tel.e1 = s.e1.map(|v| v.0[lane]);
                 tel.e2 = s.e2.map(|v| v.0[lane]);
-                let w = sim.ctrl.as_slice();
-                tel.w_c1.copy_from_slice(&w[layout::W_C1..layout::W_C2]);
-                tel.w_c2.copy_from_slice(&w[layout::W_C2..layout::END]);
-                tel.hjb_residual = [0.0; 2];
-                tel.pi_flag = [false; 2];
-                tel.probing = false;
-                sim.last_trig = AttitudeTrig {
-                    sf: e.trig.sf.0[lane],
-                    cf: e.trig.cf.0[lane],
-                    st: e.trig.st.0[lane],
-                    ct: e.trig.ct.0[lane],
-                    sp: e.trig.sp.0[lane],
-                    cp: e.trig.cp.0[lane],
+                // (The frozen weights are in the telemetry since `fly` began.)
+                (tel.hjb_residual, tel.pi_flag) = match residuals {
+                    Some([(r1, pi1), (r2, pi2)]) => {
+                        ([r1.0[lane], r2.0[lane]], [pi1.0[lane], pi2.0[lane]])
+                    }
+                    None => ([0.0; 2], [false; 2]),
                 };
+                tel.probing = false;
             }
-            let d_p = lane3(&ex.d_p, lane);
-            let d_a = lane3(&ex.d_a, lane);
-            let r = ReferenceSample {
-                position: lane3(&ex.reference.position, lane),
-                velocity: lane3(&ex.reference.velocity, lane),
-                acceleration: lane3(&ex.reference.acceleration, lane),
-                yaw: ex.reference.yaw.0[lane],
-                yaw_rate: ex.reference.yaw_rate.0[lane],
-                yaw_accel: ex.reference.yaw_accel.0[lane],
-            };
+            let (r, d_p, d_a) = &ex.each[lane];
             let trig = sim.last_trig;
-            sim.write_latest(&x, &d_p, &d_a, &r, &trig, true);
-            sim.metrics.add(&sim.latest, record);
+            sim.write_latest(&x, d_p, d_a, r, &trig, true);
+            sim.metrics.add(&sim.latest, residuals.is_some());
         }
     }
 
@@ -292,7 +310,8 @@ impl Lanes<'_> {
 
         let ex1 = self.exogenous(t);
         let k1 = self.evaluate(&x, &xc, &ex1);
-        self.publish(&k1, &ex1, t, record);
+        let residuals = record.then(|| self.residuals(&x, &k1));
+        self.publish(&k1, &ex1, residuals);
 
         let half = F64x4::splat(0.5 * h);
         let ex2 = self.exogenous(t + 0.5 * h);
@@ -433,6 +452,15 @@ pub fn fly(sims: &mut [Simulation], stop: &AtomicBool) -> Option<Vec<LaneEnd>> {
     let per_second = (1.0 / sims[0].dt).ceil().max(1.0) as u64;
     let mut live = [false; LANES];
     live[..n].iter_mut().for_each(|l| *l = true);
+    // The frozen weights, once: the telemetry the metrics read holds them at every step.
+    for sim in sims.iter_mut() {
+        let w = sim.ctrl;
+        let tel = &mut sim.out.telemetry;
+        tel.w_c1
+            .copy_from_slice(&w.as_slice()[layout::W_C1..layout::W_C2]);
+        tel.w_c2
+            .copy_from_slice(&w.as_slice()[layout::W_C2..layout::END]);
+    }
     let mut lanes = Lanes {
         sims,
         live,
@@ -444,6 +472,7 @@ pub fn fly(sims: &mut [Simulation], stop: &AtomicBool) -> Option<Vec<LaneEnd>> {
         w_c1,
         w_c2,
         shared_table,
+        last_exogenous: None,
     };
     #[cfg(target_arch = "x86_64")]
     let avx2 = std::arch::is_x86_feature_detected!("avx2");

@@ -12,10 +12,11 @@ use super::attitude::{
     RollExtraction, desired_body_rates, resolve_attitude, steady_state_force, steady_state_torque,
 };
 use super::basis::{
-    ATTITUDE_BASIS, AttitudeBasis, POSITION_BASIS, PositionBasis, weights_of_quadratic_form,
+    ATTITUDE_BASIS, AttitudeBasis, Gradients, POSITION_BASIS, PositionBasis,
+    weights_of_quadratic_form,
 };
 use super::command_filter::{CommandFilter, CommandFilterConfig};
-use super::critic::{CriticNumbers, CriticSettings, feedback_input, regressor_scales};
+use super::critic::{CriticNumbers, CriticSettings, feedback_with_gradients, regressor_scales};
 use super::observer::{DisturbanceEstimates, DisturbanceObservers, ObserverConfig};
 use super::probing::{ProbingConfig, ProbingSignal};
 use super::riccati::error_riccati;
@@ -535,6 +536,12 @@ pub struct AdpSignals<T: Real = f64> {
     pub torque_d: Vector3<T>,
     /// The critics' feedback inputs U_E (eqs. 75, 89).
     pub feedback: ([T; 3], [T; 3]),
+    /// The non-zero entries of the critics' basis gradients at e_1 and e_2 (what the feedback was
+    /// computed from, and the HJB residuals and learning laws read).
+    pub gradients: (
+        Gradients<T, POSITION_BASIS_LEN>,
+        Gradients<T, ATTITUDE_BASIS_LEN>,
+    ),
 }
 
 /// The ADP control law at one instant, Sections 4.1–4.3: the force `F = F_d + F_e + F^R` (eq. 77),
@@ -575,7 +582,7 @@ pub fn adp_law<T: Real>(
     let e1 = [ep[0], ep[1], ep[2], ev[0], ev[1], ev[2]];
     let force_d = steady_state_force(v, &r.velocity, &r.acceleration); // eq. 72
     let c1 = &law.position_critic;
-    let u1 = feedback_input(&PositionBasis, &e1, w_c1, &c1.input_gain, &c1.r);
+    let (u1, grads1) = feedback_with_gradients(&PositionBasis, &e1, w_c1, &c1.input_gain, &c1.r);
     let force_e = Vector3::from(u1); // eq. 75
     let force_r = -estimates.force; // eq. 71
     let force = force_d + force_e + force_r + Vector3::new(probe[0], probe[1], probe[2]); // eq. 77
@@ -598,7 +605,7 @@ pub fn adp_law<T: Real>(
     let ew = x.body_rates - rates_d;
     let e2 = [ea[0], ea[1], ea[2], ew[0], ew[1], ew[2]];
     let c2 = &law.attitude_critic;
-    let u2 = feedback_input(&AttitudeBasis, &e2, w_c2, &c2.input_gain, &c2.r);
+    let (u2, grads2) = feedback_with_gradients(&AttitudeBasis, &e2, w_c2, &c2.input_gain, &c2.r);
     let torque_e = Vector3::from(u2); // eq. 89
     let torque_r = -estimates.torque; // eq. 84
     let torque = torque_d + torque_e + torque_r + Vector3::new(probe[3], probe[4], probe[5]); // eq. 91
@@ -631,6 +638,7 @@ pub fn adp_law<T: Real>(
             body_rates_ref: (rates_d, rates_d_dot),
             torque_d,
             feedback: (u1, u2),
+            gradients: (grads1, grads2),
         },
     )
 }
@@ -949,13 +957,14 @@ impl Controller for AdpController {
         // frozen critic between recorded steps gets zero weight rates.
         let c1 = if self.learn_position || input.residuals {
             let f_e1 = position_error_drift(&self.law, &e1);
-            self.position_critic.evaluate_in(
+            self.position_critic.evaluate_from(
                 &PositionBasis,
+                signals.gradients.0,
+                signals.feedback.0,
                 &e1,
                 &f_e1,
                 w_c1,
                 self.learn_position,
-                input.residuals,
                 &mut sd[layout::W_C1..layout::W_C2],
             )
         } else {
@@ -964,13 +973,14 @@ impl Controller for AdpController {
         };
         let c2 = if self.learn_attitude || input.residuals {
             let f_e2 = attitude_error_drift(&self.law, x, input.trig, &signals);
-            self.attitude_critic.evaluate_in(
+            self.attitude_critic.evaluate_from(
                 &AttitudeBasis,
+                signals.gradients.1,
+                signals.feedback.1,
                 &e2,
                 &f_e2,
                 w_c2,
                 self.learn_attitude,
-                input.residuals,
                 &mut sd[layout::W_C2..layout::END],
             )
         } else {

@@ -5,6 +5,9 @@
 
 use crate::math::Real;
 
+/// The non-zero entries `(d/de_i, d/de_j)` of each of a basis' N terms' gradients at one error.
+pub type Gradients<T, const N: usize> = [(T, T); N];
+
 /// One basis term `e_i^a * e_j^b` (with `b = 0` it depends on `e_i` alone).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Monomial {

@@ -18,12 +18,26 @@ pub fn feedback_input<T: Real, const N: usize>(
     input_gain: &[T; 3],
     r: &[T; 3],
 ) -> [T; 3] {
-    let grad = basis.gradient_transpose_times(&basis.gradients(e), w);
+    feedback_with_gradients(basis, e, w, input_gain, r).0
+}
+
+/// [`feedback_input`] and the basis gradients' non-zero entries at `e` it was computed from (what
+/// the HJB residual and the learning law need too: [`residual_given`]).
+#[inline(always)]
+pub fn feedback_with_gradients<T: Real, const N: usize>(
+    basis: &impl Basis<N>,
+    e: &[T; 6],
+    w: &[T],
+    input_gain: &[T; 3],
+    r: &[T; 3],
+) -> ([T; 3], [(T, T); N]) {
+    let grads = basis.gradients(e);
+    let grad = basis.gradient_transpose_times(&grads, w);
     let mut u = [T::zero(); 3];
     for k in 0..3 {
         u[k] = T::splat(-0.5) * input_gain[k] * grad[k + 3] / r[k];
     }
-    u
+    (u, grads)
 }
 
 /// The numbers of a critic that its feedback and HJB residual read, in any number type.
@@ -69,13 +83,23 @@ pub fn residual_in<T: Real, const N: usize>(
     w: &[T],
     c: &CriticNumbers<T>,
 ) -> CriticResidual<T, N> {
-    let grads = basis.gradients(e);
-    let value_grad = basis.gradient_transpose_times(&grads, w);
     // Eq. 42: U_E = -1/2 R^-1 g^T nabla V.
-    let mut u = [T::zero(); 3];
-    for k in 0..3 {
-        u[k] = T::splat(-0.5) * c.input_gain[k] * value_grad[k + 3] / c.r[k];
-    }
+    let (u, grads) = feedback_with_gradients(basis, e, w, &c.input_gain, &c.r);
+    residual_given(basis, grads, u, e, f_e, w, c)
+}
+
+/// [`residual_in`] from the feedback `u` and the gradients `grads` that
+/// [`feedback_with_gradients`] gave at `e`.
+#[inline(always)]
+pub fn residual_given<T: Real, const N: usize>(
+    basis: &impl Basis<N>,
+    grads: [(T, T); N],
+    u: [T; 3],
+    e: &[T; 6],
+    f_e: &[T; 6],
+    w: &[T],
+    c: &CriticNumbers<T>,
+) -> CriticResidual<T, N> {
     // Nominal closed-loop error rate f_e + g U_E.
     let mut e_dot = *f_e;
     for k in 0..3 {
@@ -257,8 +281,30 @@ impl<const N: usize> CriticSettings<N> {
                 pi: false,
             };
         }
-        let r = residual_in(
+        let (u, grads) = feedback_with_gradients(basis, e, w, &self.input_gain, &self.r);
+        self.evaluate_from(basis, grads, u, e, f_e, w, learn, w_dot)
+    }
+
+    /// The HJB residual, the switch and (with `learn`) the weight derivative of
+    /// [`CriticSettings::evaluate_in`], from the feedback `u` and the gradients `grads` that
+    /// [`feedback_with_gradients`] gave at `e` (the controller computed them for its input).
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    pub fn evaluate_from(
+        &self,
+        basis: &impl Basis<N>,
+        grads: [(f64, f64); N],
+        u: [f64; 3],
+        e: &[f64; 6],
+        f_e: &[f64; 6],
+        w: &[f64],
+        learn: bool,
+        w_dot: &mut [f64],
+    ) -> CriticEvaluation {
+        let r = residual_given(
             basis,
+            grads,
+            u,
             e,
             f_e,
             w,

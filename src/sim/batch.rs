@@ -20,7 +20,7 @@ use crate::control::adp::{
     AdpLaw, AdpSignals, adp_law, attitude_error_drift, layout, position_error_drift,
 };
 use crate::control::basis::{AttitudeBasis, PositionBasis};
-use crate::control::critic::residual_in;
+use crate::control::critic::residual_given;
 use crate::control::{Actuation, ControllerState};
 use crate::math::Real;
 use crate::math::lanes::{F64x4, LANES, Mask4};
@@ -242,15 +242,21 @@ impl Lanes<'_> {
         let s = &e.signals;
         let f_e1 = position_error_drift(law, &s.e1);
         let f_e2 = attitude_error_drift(law, body, &e.trig, s);
-        let c1 = residual_in(
+        let (g1, g2) = s.gradients;
+        let (u1, u2) = s.feedback;
+        let c1 = residual_given(
             &PositionBasis,
+            g1,
+            u1,
             &s.e1,
             &f_e1,
             &self.w_c1,
             &law.position_critic,
         );
-        let c2 = residual_in(
+        let c2 = residual_given(
             &AttitudeBasis,
+            g2,
+            u2,
             &s.e2,
             &f_e2,
             &self.w_c2,

@@ -122,6 +122,88 @@ pub fn sin_cos_kernel<T: Real>(x: T) -> (T, T) {
     (sin, cos)
 }
 
+/// atan(k/8) for k = 0, 1, ..., 8 as `hi + lo` (to about 1e-33), for [`atan`].
+const ATAN_EIGHTHS_HI: [f64; 9] = [
+    0.0,
+    0.12435499454676144,
+    0.24497866312686414,
+    0.35877067027057225,
+    0.4636476090008061,
+    0.5585993153435624,
+    0.6435011087932844,
+    0.7188299996216245,
+    std::f64::consts::FRAC_PI_4,
+];
+const ATAN_EIGHTHS_LO: [f64; 9] = [
+    0.0,
+    -3.1253241424539383e-18,
+    1.0698755618734451e-17,
+    -2.4623815582638635e-17,
+    2.2698777452961687e-17,
+    -5.4556305485916264e-18,
+    1.5834785051444286e-17,
+    -2.1478388444456983e-17,
+    3.061616997868383e-17,
+];
+
+/// atan x, branch-free in any number type (the lanes of a sweep's batch evaluate it side by side;
+/// the attitude resolution, eq. 82, takes two per evaluation). |x| > 1 is reflected,
+/// `atan x = pi/2 - atan(1/x)`; then `atan b = atan c + atan t` with `c` the nearest eighth and
+/// `t = (b - c) / (1 + b c)` (|t| <= 1/16, `b - c` exact by Sterbenz's lemma), except below 3/32,
+/// where `c = 0` (so that atan c never cancels most of atan t); atan t by its Taylor polynomial
+/// through t^15 (the first omitted term is below 1e-17 of it).
+#[inline(always)]
+pub fn atan<T: Real>(x: T) -> T {
+    /// The coefficients of t^15, t^13, ..., t^3, highest first.
+    const P: [f64; 7] = [
+        -1.0 / 15.0,
+        1.0 / 13.0,
+        -1.0 / 11.0,
+        1.0 / 9.0,
+        -1.0 / 7.0,
+        1.0 / 5.0,
+        -1.0 / 3.0,
+    ];
+    const PIO2_HI: f64 = std::f64::consts::FRAC_PI_2;
+    const PIO2_LO: f64 = 6.123233995736766e-17;
+    const ROUND: f64 = 6755399441055744.0;
+    let one = T::one();
+    let a = x.abs();
+    let reflected = one.lt(a);
+    // (1/a only where a lane needs it: the same bits, no division otherwise.)
+    let b = if T::all(!reflected) {
+        a
+    } else {
+        T::select(reflected, one / a, a)
+    };
+    let polynomial = |t: T| {
+        let z = t * t;
+        let mut p = T::splat(P[0]);
+        for coefficient in P.iter().skip(1) {
+            p = p * z + T::splat(*coefficient);
+        }
+        t + t * z * p
+    };
+    let small = b.lt(T::splat(0.09375));
+    let (direct, complement) = if T::all(small) {
+        // c = 0 in every lane: t = b, atan c = 0 (what the general branch computes then).
+        let atan_b = polynomial(b);
+        (atan_b, T::splat(PIO2_HI) + (T::splat(PIO2_LO) - atan_b))
+    } else {
+        // The nearest eighth, k / 8 (k = 0..=8; NaN stays NaN and looks up entry 0).
+        let nearest = (b * T::splat(8.0) + T::splat(ROUND)) - T::splat(ROUND);
+        let k = T::select(small, T::zero(), nearest);
+        let c = k * T::splat(0.125);
+        let atan_t = polynomial((b - c) / (one + b * c));
+        let (hi, lo) = (k.lookup(&ATAN_EIGHTHS_HI), k.lookup(&ATAN_EIGHTHS_LO));
+        (
+            hi + (lo + atan_t),
+            (T::splat(PIO2_HI) - hi) + (T::splat(PIO2_LO) - (lo + atan_t)),
+        )
+    };
+    T::select(reflected, complement, direct).copysign(x)
+}
+
 /// pi/4, the largest |x| [`sin_cos_kernel`] takes.
 pub const FRAC_PI_4: f64 = std::f64::consts::FRAC_PI_4;
 
@@ -205,7 +287,7 @@ pub trait Real:
     fn sin_cos(self) -> (Self, Self);
     /// cos x.
     fn cos(self) -> Self;
-    /// atan x.
+    /// atan x: [`atan`] (not libm's: the lanes evaluate it together).
     fn atan(self) -> Self;
     /// sqrt x (exact everywhere).
     fn sqrt(self) -> Self;
@@ -215,6 +297,10 @@ pub trait Real:
     fn max(self, other: Self) -> Self;
     /// `f64::clamp`.
     fn clamp(self, lo: Self, hi: Self) -> Self;
+    /// |self| with the sign of `sign`.
+    fn copysign(self, sign: Self) -> Self;
+    /// `table[self]` for a whole number `self` (NaN: entry 0; beyond the table: its last entry).
+    fn lookup(self, table: &[f64]) -> Self;
     /// `self < other`.
     fn lt(self, other: Self) -> Self::Mask;
     /// `self <= other`.
@@ -245,7 +331,7 @@ impl Real for f64 {
     }
     #[inline(always)]
     fn atan(self) -> f64 {
-        self.datan()
+        atan(self)
     }
     #[inline(always)]
     fn sqrt(self) -> f64 {
@@ -262,6 +348,14 @@ impl Real for f64 {
     #[inline(always)]
     fn clamp(self, lo: f64, hi: f64) -> f64 {
         f64::clamp(self, lo, hi)
+    }
+    #[inline(always)]
+    fn copysign(self, sign: f64) -> f64 {
+        f64::copysign(self, sign)
+    }
+    #[inline(always)]
+    fn lookup(self, table: &[f64]) -> f64 {
+        table[(self as usize).min(table.len() - 1)]
     }
     #[inline(always)]
     fn lt(self, other: f64) -> bool {
@@ -328,5 +422,33 @@ mod tests {
         assert!(sin_cos(-0.0).0.is_sign_negative());
         assert!(sin_cos(f64::NAN).0.is_nan() && sin_cos(f64::INFINITY).1.is_nan());
         assert_eq!(sin_cos(1e7), libm::sincos(1e7), "far out: libm's");
+    }
+
+    /// [`atan`] is faithfully rounded too: within one ulp of libm's, near 0, around every
+    /// breakpoint of its reduction, past 1 and far out; odd, exact at 0 and the infinities.
+    #[test]
+    fn atan_is_within_an_ulp_of_libm() {
+        let mut worst = 0;
+        for (range, n) in [
+            (0.1, 100_000),
+            (1.2, 400_000),
+            (40.0, 200_000),
+            (1e12, 50_000),
+        ] {
+            for k in 0..n {
+                let u = (k as f64 * 0.618_033_988_749_894_9).fract() * 2.0 - 1.0;
+                let x = u * range;
+                worst = worst.max(ulps(atan(x), libm::atan(x)));
+            }
+        }
+        assert!(worst <= 1, "{worst} ulps from libm");
+        for x in [0.5f64, 0.0625, 0.1875, 1.0, 7.0 / 16.0] {
+            assert!(ulps(atan(x), libm::atan(x)) <= 1, "{x}");
+            assert_eq!(atan(-x), -atan(x));
+        }
+        assert!(atan(-0.0).is_sign_negative() && atan(0.0) == 0.0);
+        assert_eq!(atan(f64::INFINITY), std::f64::consts::FRAC_PI_2);
+        assert_eq!(atan(f64::NEG_INFINITY), -std::f64::consts::FRAC_PI_2);
+        assert!(atan(f64::NAN).is_nan());
     }
 }

@@ -163,8 +163,7 @@ impl Real for F64x4 {
     }
     #[inline(always)]
     fn atan(self) -> Self {
-        let [a, b, c, d] = self.0;
-        Self([a.datan(), b.datan(), c.datan(), d.datan()])
+        super::atan(self)
     }
     #[inline(always)]
     fn sqrt(self) -> Self {
@@ -187,6 +186,15 @@ impl Real for F64x4 {
             x[2].clamp(l[2], h[2]),
             x[3].clamp(l[3], h[3]),
         ])
+    }
+    #[inline(always)]
+    fn copysign(self, sign: Self) -> Self {
+        self.zip(sign, f64::copysign)
+    }
+    #[inline(always)]
+    fn lookup(self, table: &[f64]) -> Self {
+        let [a, b, c, d] = self.0.map(|k| table[(k as usize).min(table.len() - 1)]);
+        Self([a, b, c, d])
     }
     #[inline(always)]
     fn lt(self, o: Self) -> Mask4 {
@@ -237,10 +245,19 @@ mod tests {
         same(a / b, &|i| a.0[i] / b.0[i]);
         same(-a, &|i| -a.0[i]);
         same(Real::sqrt(a), &|i| a.0[i].sqrt());
-        same(Real::atan(a), &|i| libm::atan(a.0[i]));
+        same(Real::atan(a), &|i| crate::math::atan(a.0[i]));
         same(Real::sin_cos(a).0, &|i| crate::math::sin_cos(a.0[i]).0);
         same(Real::sin_cos(a).1, &|i| crate::math::sin_cos(a.0[i]).1);
+        // Every lane on the kernels' short paths (no reduction, no eighth).
+        let near_zero = F64x4([0.01, -0.05, 20.0, -0.0]);
+        same(Real::atan(near_zero), &|i| {
+            crate::math::atan(near_zero.0[i])
+        });
+        same(Real::sin_cos(near_zero).0, &|i| {
+            crate::math::sin_cos(near_zero.0[i]).0
+        });
         let small = F64x4([0.5, -0.0, -0.78, 1e-300]);
+        same(Real::atan(small), &|i| crate::math::atan(small.0[i]));
         same(Real::sin_cos(small).0, &|i| {
             crate::math::sin_cos(small.0[i]).0
         });

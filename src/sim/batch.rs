@@ -102,13 +102,28 @@ fn lane_body(b: &RigidBodyState<F64x4>, i: usize) -> RigidBodyState {
 type Signals = (ReferenceSample, Vector3<f64>, Vector3<f64>);
 
 /// The exogenous signals of one instant, per lane.
-#[derive(Clone, Copy)]
 struct Exogenous {
     reference: ReferenceSample<F64x4>,
     d_p: Vector3<F64x4>,
     d_a: Vector3<F64x4>,
-    /// The same, lane by lane.
+    /// The same, lane by lane (only the first when every lane looks them up in one table).
     each: [Signals; LANES],
+}
+
+impl Default for Exogenous {
+    fn default() -> Self {
+        let zero = <F64x4 as num_traits::Zero>::zero();
+        Self {
+            reference: ReferenceSample::default(),
+            d_p: Vector3::repeat(zero),
+            d_a: Vector3::repeat(zero),
+            each: [(
+                ReferenceSample::default(),
+                Vector3::zeros(),
+                Vector3::zeros(),
+            ); LANES],
+        }
+    }
 }
 
 /// What one evaluation of the closed loop gives in every lane.
@@ -138,59 +153,61 @@ struct Lanes<'a> {
     w_c2: [F64x4; ATTITUDE_BASIS_LEN],
     /// Whether every lane looks its reference and disturbance up in one shared table.
     shared_table: bool,
-    /// The exogenous signals last looked up, and the bits of their time.
-    last_exogenous: Option<(u64, Exogenous)>,
+    /// The exogenous signals of the instants a step visits (in place: they are 1.2 kB), in three
+    /// slots: the step's start, its middle, its end (the next step's start, `start_slot`).
+    exogenous: [Exogenous; 3],
+    /// The bits of each slot's time, once filled.
+    exogenous_at: [Option<u64>; 3],
+    /// Which slot holds the current step's start (the other two of 0, 1 alternate as the end).
+    start_slot: usize,
 }
 
 impl Lanes<'_> {
     /// The exogenous signals at `t`, from each live lane's own simulation (its memo or table);
     /// a lane that is not live repeats a live one's.
-    fn exogenous(&mut self, t: f64) -> Exogenous {
+    fn exogenous(&mut self, slot: usize, t: f64) {
         let bits = t.to_bits();
-        if let Some((at, ex)) = &self.last_exogenous
-            && *at == bits
-        {
-            // The end of the last step is the start of this one.
-            return *ex;
+        if self.exogenous_at[slot] == Some(bits) {
+            return;
         }
         let fallback = self.live.iter().position(|l| *l).unwrap_or(0);
-        let mut each = [(
-            ReferenceSample::default(),
-            Vector3::zeros(),
-            Vector3::zeros(),
-        ); LANES];
+        let ex = &mut self.exogenous[slot];
         if self.shared_table {
             // The same table gives every lane the same values: one lookup.
-            each = [self.sims[self.of_lane[fallback]].exogenous(t); LANES];
+            ex.each[0] = self.sims[self.of_lane[fallback]].exogenous(t);
         } else {
-            for (lane, v) in each.iter_mut().enumerate() {
+            for (lane, v) in ex.each.iter_mut().enumerate() {
                 let from = if self.live[lane] { lane } else { fallback };
                 *v = self.sims[self.of_lane[from]].exogenous(t);
             }
         }
-        let v3 = |f: &dyn Fn(&Signals) -> Vector3<f64>| {
-            let v = each.map(|e| f(&e));
+        let each = |lane: usize| &ex.each[if self.shared_table { 0 } else { lane }];
+        let e = [each(0), each(1), each(2), each(3)];
+        let v3 = |f: &dyn Fn(&Signals) -> &Vector3<f64>| {
+            let v = [f(e[0]), f(e[1]), f(e[2]), f(e[3])];
             Vector3::new(
                 F64x4([v[0][0], v[1][0], v[2][0], v[3][0]]),
                 F64x4([v[0][1], v[1][1], v[2][1], v[3][1]]),
                 F64x4([v[0][2], v[1][2], v[2][2], v[3][2]]),
             )
         };
-        let ex = Exogenous {
-            reference: ReferenceSample {
-                position: v3(&|e| e.0.position),
-                velocity: v3(&|e| e.0.velocity),
-                acceleration: v3(&|e| e.0.acceleration),
-                yaw: F64x4(each.map(|e| e.0.yaw)),
-                yaw_rate: F64x4(each.map(|e| e.0.yaw_rate)),
-                yaw_accel: F64x4(each.map(|e| e.0.yaw_accel)),
-            },
-            d_p: v3(&|e| e.1),
-            d_a: v3(&|e| e.2),
-            each,
+        let f = |g: &dyn Fn(&Signals) -> f64| F64x4([g(e[0]), g(e[1]), g(e[2]), g(e[3])]);
+        let reference = ReferenceSample {
+            position: v3(&|e| &e.0.position),
+            velocity: v3(&|e| &e.0.velocity),
+            acceleration: v3(&|e| &e.0.acceleration),
+            yaw: f(&|e| e.0.yaw),
+            yaw_rate: f(&|e| e.0.yaw_rate),
+            yaw_accel: f(&|e| e.0.yaw_accel),
         };
-        self.last_exogenous = Some((bits, ex));
-        ex
+        let (d_p, d_a) = (v3(&|e| &e.1), v3(&|e| &e.2));
+        (ex.reference, ex.d_p, ex.d_a) = (reference, d_p, d_a);
+        self.exogenous_at[slot] = Some(bits);
+    }
+
+    /// The signals of lane `lane` in a slot of [`Lanes::exogenous`].
+    fn signals_of(&self, slot: usize, lane: usize) -> &Signals {
+        &self.exogenous[slot].each[if self.shared_table { 0 } else { lane }]
     }
 
     /// The closed loop's derivative at one instant in every lane: the same functions as
@@ -268,8 +285,9 @@ impl Lanes<'_> {
     /// Stage 1's per-sample work, as [`Simulation::step`] does it: the controller's output and
     /// telemetry into each live simulation, its sample, its metrics. `residuals` on recorded
     /// steps.
-    fn publish(&mut self, e: &Evaluation, ex: &Exogenous, residuals: Option<[(F64x4, Mask4); 2]>) {
+    fn publish(&mut self, e: &Evaluation, slot: usize, residuals: Option<[(F64x4, Mask4); 2]>) {
         for lane in (0..LANES).filter(|l| self.live[*l]) {
+            let (r, d_p, d_a) = *self.signals_of(slot, lane);
             let sim = &mut self.sims[self.of_lane[lane]];
             let x = sim.plant;
             {
@@ -296,9 +314,8 @@ impl Lanes<'_> {
                 };
                 tel.probing = false;
             }
-            let (r, d_p, d_a) = &ex.each[lane];
             let trig = sim.last_trig;
-            sim.write_latest(&x, d_p, d_a, r, &trig, true);
+            sim.write_latest(&x, &d_p, &d_a, &r, &trig, true);
             sim.metrics.add(&sim.latest, residuals.is_some());
         }
     }
@@ -314,29 +331,34 @@ impl Lanes<'_> {
         let x = self.body;
         let xc = self.ctrl;
 
-        let ex1 = self.exogenous(t);
-        let k1 = self.evaluate(&x, &xc, &ex1);
+        // Slot `start` holds the start of the step (filled as the end of the last one), 2 its
+        // middle, `end` its end.
+        let (start, end) = (self.start_slot, 1 - self.start_slot);
+        self.exogenous(start, t);
+        let k1 = self.evaluate(&x, &xc, &self.exogenous[start]);
         let residuals = record.then(|| self.residuals(&x, &k1));
-        self.publish(&k1, &ex1, residuals);
+        self.publish(&k1, start, residuals);
 
         let half = F64x4::splat(0.5 * h);
-        let ex2 = self.exogenous(t + 0.5 * h);
+        self.exogenous(2, t + 0.5 * h);
+        let ex2 = &self.exogenous[2];
         let k2 = self.evaluate(
             &x.add_scaled(half, &k1.body_dot),
             &stage(&xc, &k1.state_dot, half),
-            &ex2,
+            ex2,
         );
         let k3 = self.evaluate(
             &x.add_scaled(half, &k2.body_dot),
             &stage(&xc, &k2.state_dot, half),
-            &ex2,
+            ex2,
         );
-        let ex4 = self.exogenous(t_next);
+        self.exogenous(end, t_next);
+        let ex4 = &self.exogenous[end];
         let full = F64x4::splat(h);
         let k4 = self.evaluate(
             &x.add_scaled(full, &k3.body_dot),
             &stage(&xc, &k3.state_dot, full),
-            &ex4,
+            ex4,
         );
 
         let sixth = h / 6.0;
@@ -351,6 +373,7 @@ impl Lanes<'_> {
                 (k1.state_dot[i] + (k2.state_dot[i] + k3.state_dot[i]) * two + k4.state_dot[i])
                     * sixth;
         }
+        self.start_slot = end;
     }
 
     /// Writes every live lane's state back into its simulation, advances its clock and checks its
@@ -478,7 +501,9 @@ pub fn fly(sims: &mut [Simulation], stop: &AtomicBool) -> Option<Vec<LaneEnd>> {
         w_c1,
         w_c2,
         shared_table,
-        last_exogenous: None,
+        exogenous: Default::default(),
+        exogenous_at: [None; 3],
+        start_slot: 0,
     };
     #[cfg(target_arch = "x86_64")]
     let avx2 = std::arch::is_x86_feature_detected!("avx2");

@@ -171,35 +171,42 @@ pub trait MassProperties<T: Real> {
     fn drag(&self) -> [T; 3];
 }
 
+/// The accessors of [`MassProperties`] for a struct whose fields carry the same names.
+macro_rules! mass_properties_of_fields {
+    ($t:ty) => {
+        #[inline(always)]
+        fn mass(&self) -> $t {
+            self.mass
+        }
+        #[inline(always)]
+        fn gravity(&self) -> $t {
+            self.gravity
+        }
+        #[inline(always)]
+        fn arm_length(&self) -> $t {
+            self.arm_length
+        }
+        #[inline(always)]
+        fn k_t(&self) -> $t {
+            self.k_t
+        }
+        #[inline(always)]
+        fn k_o(&self) -> $t {
+            self.k_o
+        }
+        #[inline(always)]
+        fn inertia(&self) -> [$t; 3] {
+            self.inertia
+        }
+        #[inline(always)]
+        fn drag(&self) -> [$t; 3] {
+            self.drag
+        }
+    };
+}
+
 impl MassProperties<f64> for Vehicle {
-    #[inline(always)]
-    fn mass(&self) -> f64 {
-        self.mass
-    }
-    #[inline(always)]
-    fn gravity(&self) -> f64 {
-        self.gravity
-    }
-    #[inline(always)]
-    fn arm_length(&self) -> f64 {
-        self.arm_length
-    }
-    #[inline(always)]
-    fn k_t(&self) -> f64 {
-        self.k_t
-    }
-    #[inline(always)]
-    fn k_o(&self) -> f64 {
-        self.k_o
-    }
-    #[inline(always)]
-    fn inertia(&self) -> [f64; 3] {
-        self.inertia
-    }
-    #[inline(always)]
-    fn drag(&self) -> [f64; 3] {
-        self.drag
-    }
+    mass_properties_of_fields!(f64);
 }
 
 /// The numeric parameters of a [`Vehicle`] in another number type (one vehicle per lane).
@@ -238,34 +245,7 @@ impl VehicleCoeffs<F64x4> {
 }
 
 impl<T: Real> MassProperties<T> for VehicleCoeffs<T> {
-    #[inline(always)]
-    fn mass(&self) -> T {
-        self.mass
-    }
-    #[inline(always)]
-    fn gravity(&self) -> T {
-        self.gravity
-    }
-    #[inline(always)]
-    fn arm_length(&self) -> T {
-        self.arm_length
-    }
-    #[inline(always)]
-    fn k_t(&self) -> T {
-        self.k_t
-    }
-    #[inline(always)]
-    fn k_o(&self) -> T {
-        self.k_o
-    }
-    #[inline(always)]
-    fn inertia(&self) -> [T; 3] {
-        self.inertia
-    }
-    #[inline(always)]
-    fn drag(&self) -> [T; 3] {
-        self.drag
-    }
+    mass_properties_of_fields!(T);
 }
 
 /// Eq. 11: thrust and torques of the four PWM signals (no clamping).

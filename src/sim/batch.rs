@@ -396,8 +396,8 @@ impl Lanes<'_> {
                 self.live[lane] = false;
             }
         }
-        // A lane that stopped flying takes a live lane's values, so that it computes nothing
-        // extreme beside them; lanes past the batch repeat their first simulation anyway.
+        // A lane that stopped flying (and a spare lane of a batch of fewer than four) takes a
+        // live lane's values, so that it computes nothing extreme beside them.
         if let Some(src) = self.live.iter().position(|l| *l) {
             for lane in (0..LANES).filter(|l| !self.live[*l]) {
                 let body = lane_body(&self.body, src);

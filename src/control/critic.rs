@@ -53,13 +53,9 @@ pub struct CriticNumbers<T: Real = f64> {
     pub alpha_3: T,
 }
 
-/// What [`residual_in`] computes.
+/// What [`residual_given`] computes besides the residual's inputs.
 #[derive(Clone, Copy, Debug)]
 pub struct CriticResidual<T: Real, const N: usize> {
-    /// The basis gradients' non-zero entries at `e`.
-    pub grads: [(T, T); N],
-    /// U_E (eq. 42).
-    pub feedback: [T; 3],
     /// `sigma = nabla phi_c (f_e + g U_E)`.
     pub sigma: [T; N],
     /// `Xi nabla J = g R^-1 g^T e` (rate rows only).
@@ -70,31 +66,17 @@ pub struct CriticResidual<T: Real, const N: usize> {
     pub pi: T::Mask,
 }
 
-/// A critic's feedback U_E (eq. 42), its HJB residual `e_c = e^T Q e + W^T sigma + U_E^T R U_E`
-/// (eq. 43) with `sigma = nabla phi_c (f_e + g U_E)`, and the stabilising switch: Pi = 0 iff
+/// A critic's HJB residual `e_c = e^T Q e + W^T sigma + U_E^T R U_E` (eq. 43) with
+/// `sigma = nabla phi_c (f_e + g U_E)`, and the stabilising switch: Pi = 0 iff
 /// `nabla J^T (f_e + g U_E) + alpha_3 nabla J^T g g^T nabla J < 0` with `J = 1/2 e^T e` (eq. 46), at
-/// error `e` with nominal drift `f_e` (eq. 27). In any number type (a sweep's lanes compute the
-/// residuals of their recorded steps with it).
-#[inline(always)]
-pub fn residual_in<T: Real, const N: usize>(
-    basis: &impl Basis<N>,
-    e: &[T; 6],
-    f_e: &[T; 6],
-    w: &[T],
-    c: &CriticNumbers<T>,
-) -> CriticResidual<T, N> {
-    // Eq. 42: U_E = -1/2 R^-1 g^T nabla V.
-    let (u, grads) = feedback_with_gradients(basis, e, w, &c.input_gain, &c.r);
-    residual_given(basis, grads, u, e, f_e, w, c)
-}
-
-/// [`residual_in`] from the feedback `u` and the gradients `grads` that
-/// [`feedback_with_gradients`] gave at `e`.
+/// error `e` with nominal drift `f_e` (eq. 27), from the feedback U_E (eq. 42) and the basis
+/// gradients that [`feedback_with_gradients`] gave at `e`. In any number type (a sweep's lanes
+/// compute the residuals of their recorded steps with it).
 #[inline(always)]
 pub fn residual_given<T: Real, const N: usize>(
     basis: &impl Basis<N>,
-    grads: [(T, T); N],
-    u: [T; 3],
+    grads: &[(T, T); N],
+    u: &[T; 3],
     e: &[T; 6],
     f_e: &[T; 6],
     w: &[T],
@@ -124,14 +106,12 @@ pub fn residual_given<T: Real, const N: usize>(
         input_cost += c.r[k] * u[k] * u[k];
     }
     let pi = (lyapunov_rate + c.alpha_3 * gt_grad_j_sq).ge(T::zero());
-    let sigma = basis.gradient_times(&grads, &e_dot);
+    let sigma = basis.gradient_times(grads, &e_dot);
     let mut w_sigma = T::zero();
     for (s, wk) in sigma.iter().zip(w) {
         w_sigma += *wk * *s;
     }
     CriticResidual {
-        grads,
-        feedback: u,
         sigma,
         xi_grad_j,
         hjb_residual: state_cost + w_sigma + input_cost,
@@ -208,14 +188,6 @@ pub struct CriticEvaluation {
 }
 
 impl<const N: usize> CriticSettings<N> {
-    /// `nabla V = nabla phi_c^T W`: the gradient of the approximate value function
-    /// V_hat = W^T phi_c(e) (eq. 41) over a given basis: called with a compile-time basis
-    /// ([`super::basis::PositionBasis`], [`super::basis::AttitudeBasis`]) the code is straight-line.
-    #[inline(always)]
-    pub fn value_gradient_in(&self, basis: &impl Basis<N>, e: &[f64; 6], w: &[f64]) -> [f64; 6] {
-        basis.gradient_transpose_times(&basis.gradients(e), w)
-    }
-
     /// Eq. 42 (75, 89): `U_E = -1/2 R^-1 g^T nabla phi_c^T W`, over a given basis.
     #[inline(always)]
     pub fn feedback_input_in(&self, basis: &impl Basis<N>, e: &[f64; 6], w: &[f64]) -> [f64; 3] {
@@ -303,8 +275,8 @@ impl<const N: usize> CriticSettings<N> {
     ) -> CriticEvaluation {
         let r = residual_given(
             basis,
-            grads,
-            u,
+            &grads,
+            &u,
             e,
             f_e,
             w,
@@ -315,8 +287,12 @@ impl<const N: usize> CriticSettings<N> {
                 alpha_3: self.alpha_3,
             },
         );
-        let (grads, u, hjb_residual, pi) = (r.grads, r.feedback, r.hjb_residual, r.pi);
-        let (sigma, xi_grad_j) = (r.sigma, r.xi_grad_j);
+        let CriticResidual {
+            sigma,
+            xi_grad_j,
+            hjb_residual,
+            pi,
+        } = r;
         // |d sigma|^2 = sum d_k^2 sigma_k^2 (d_k = 1 for the paper's law).
         let mut sigma_sq = 0.0;
         for (s, r) in sigma.iter().zip(&self.term_rate) {

@@ -263,8 +263,8 @@ impl Lanes<'_> {
         let (u1, u2) = s.feedback;
         let c1 = residual_given(
             &PositionBasis,
-            g1,
-            u1,
+            &g1,
+            &u1,
             &s.e1,
             &f_e1,
             &self.w_c1,
@@ -272,8 +272,8 @@ impl Lanes<'_> {
         );
         let c2 = residual_given(
             &AttitudeBasis,
-            g2,
-            u2,
+            &g2,
+            &u2,
             &s.e2,
             &f_e2,
             &self.w_c2,

@@ -349,7 +349,13 @@ impl From<quadsim::figures::FiguresError> for CliError {
 #[cfg(feature = "gui")]
 fn figures(args: &FiguresArgs) -> Result<(), CliError> {
     use quadsim::render::offscreen::GpuContext;
-    // Ask for the adapter first: without one there is no point in simulating.
+    // The arguments first, then the adapter (without one there is no point in simulating).
+    if args.out.exists() && !args.out.is_dir() {
+        return Err(CliError::input(format!(
+            "--out {}: is a file; figures are written into a folder (created if missing)",
+            args.out.display()
+        )));
+    }
     let gpu = GpuContext::new()?;
     let pb = progress_bar(args.quiet, 100.0, "figures");
     let runs = quadsim::figures::paper_runs(|label, f| {
@@ -608,14 +614,14 @@ fn learn(args: &LearnArgs) -> Result<(), CliError> {
         }
         println!("  W_c2 first 12: {}", fmt_list(&m.final_w_c2[..12]));
         println!("  W_c2 paper   : {}", fmt_list(&PAPER_W_C2[..12]));
-        let riccati_w_c2 = scenario.controller.adp().and_then(|c| {
-            quadsim::control::adp::attitude_riccati_weights(&scenario.vehicle, &c.attitude_critic)
-        });
-        if let Some(r) = &riccati_w_c2 {
+        let targets = scenario.controller.critic_targets(&scenario.vehicle);
+        if let Some(t) = targets
+            && let (Some(r), Some(dev)) = (t.w_c2, t.w_c2_quadratic_deviation(&m.final_w_c2))
+        {
             println!("  W_c2 Riccati : {}", fmt_list(&r[..12]));
             println!(
                 "  W_c2 quadratic terms: largest deviation {:.2} % from Riccati",
-                100.0 * quadratic_deviation(&m.final_w_c2, r)
+                100.0 * dev
             );
         }
         let rel_paper: Vec<String> = m.final_w_c2[..12]
@@ -640,7 +646,7 @@ fn learn(args: &LearnArgs) -> Result<(), CliError> {
 /// Runs `scenario` once per probing seed over all cores ([`quadsim::sim::seeds::learn_seeds`])
 /// and prints the W_c1 convergence per seed.
 fn learn_seeds(scenario: &Scenario, spec: &str) -> Result<(), CliError> {
-    if scenario.controller.adp().is_none() {
+    if scenario.controller.clone().probing_seed_mut().is_none() {
         return Err(CliError::input(format!(
             "--seeds varies the probing seed of the paper's controller; controller kind \"{}\" has no probing",
             scenario.controller.kind_name()
@@ -649,9 +655,7 @@ fn learn_seeds(scenario: &Scenario, spec: &str) -> Result<(), CliError> {
     let seeds = quadsim::sim::seeds::parse_seeds(spec)
         .map_err(|e| CliError::input(format!("--seeds: {e}")))?;
     let outcomes = quadsim::sim::seeds::learn_seeds(scenario, &seeds, None)?;
-    let riccati_w_c2 = scenario.controller.adp().and_then(|c| {
-        quadsim::control::adp::attitude_riccati_weights(&scenario.vehicle, &c.attitude_critic)
-    });
+    let targets = scenario.controller.critic_targets(&scenario.vehicle);
     println!(
         "{}: {} probing seeds, {:.0} s each",
         scenario.name,
@@ -675,8 +679,8 @@ fn learn_seeds(scenario: &Scenario, spec: &str) -> Result<(), CliError> {
                     }
                 };
                 worst_final = worst_final.max(m.w_c1_max_rel_error_paper);
-                let w2 = riccati_w_c2
-                    .map(|r| quadratic_deviation(&m.final_w_c2, &r))
+                let w2 = targets
+                    .and_then(|t| t.w_c2_quadratic_deviation(&m.final_w_c2))
                     .unwrap_or(f64::NAN);
                 worst_w_c2 = worst_w_c2.max(w2);
                 println!(
@@ -721,34 +725,6 @@ fn learn_seeds(scenario: &Scenario, spec: &str) -> Result<(), CliError> {
         100.0 * worst_w_c2
     );
     Ok(())
-}
-
-/// Largest deviation of the 21 quadratic attitude weights from the Riccati ones, relative to the
-/// Riccati weight where it is non-zero and to the geometric mean of the two squares' weights
-/// (the scale of a cross term) where the Riccati weight is zero.
-fn quadratic_deviation(w: &[f64], riccati: &[f64; 33]) -> f64 {
-    use quadsim::control::basis::ATTITUDE_BASIS;
-    let square_weight = |i: u8| {
-        ATTITUDE_BASIS
-            .iter()
-            .zip(riccati)
-            .find(|(m, _)| m.a == 2 && m.b == 0 && m.i == i)
-            .map_or(f64::NAN, |(_, r)| *r)
-    };
-    ATTITUDE_BASIS
-        .iter()
-        .zip(riccati)
-        .zip(w)
-        .filter(|((m, _), _)| m.a + m.b == 2)
-        .map(|((m, r), w)| {
-            let scale = if *r != 0.0 {
-                r.abs()
-            } else {
-                (square_weight(m.i) * square_weight(m.j)).abs().sqrt()
-            };
-            (w - r).abs() / scale
-        })
-        .fold(0.0, f64::max)
 }
 
 fn fmt_list(v: &[f64]) -> String {

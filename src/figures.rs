@@ -6,7 +6,7 @@ use std::sync::Arc;
 
 use eframe::egui;
 
-use crate::control::adp::CriticWeights;
+use crate::control::CriticWeights;
 use crate::plots::{self, PlotOptions};
 use crate::render::offscreen::{GpuContext, write_png};
 use crate::render::{EguiOffscreen, OrbitCamera, RenderError, SceneFrame, ScenePaint, scene_ui};
@@ -216,7 +216,7 @@ pub fn paper_runs(mut progress: impl FnMut(&str, f64)) -> Result<[FigureRun; 3],
     let total = learning.run.duration + 80.0;
     sim.run_to_end(|t| progress("learning", t / total))?;
     let weights: CriticWeights = sim.weights().ok_or_else(|| {
-        SimError::from(crate::scenario::ScenarioError::Invalid {
+        SimError::from(crate::error::ScenarioError::Invalid {
             field: "scenario".into(),
             value: "paper-learning".into(),
             reason: "the learning scenario's controller has no critics".into(),

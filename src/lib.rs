@@ -7,12 +7,14 @@
 pub mod atomic_file;
 pub mod control;
 pub mod disturbance;
+pub mod error;
 pub mod export;
 pub mod input_file;
 pub mod math;
 pub mod mismatch;
 pub mod model;
 pub mod reference;
+pub mod registry;
 pub mod scenario;
 pub mod sensors;
 pub mod settings;

@@ -64,6 +64,9 @@ impl DetMath for f64 {
 }
 
 pub mod lanes;
+pub mod rng;
+
+pub use rng::SplitMix64;
 
 /// 1/n! for the Taylor polynomials of [`sin_cos_kernel`] (n! is exact in `f64` up to 22!, so each
 /// coefficient is the correctly rounded quotient).

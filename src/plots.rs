@@ -639,6 +639,54 @@ pub fn relative_distance(w: &[f64], target: &[f64]) -> Option<f64> {
     (reference > 0.0 && diff.is_finite() && w.len() == target.len()).then_some(diff / reference)
 }
 
+/// The smallest visible height of the plots drawn in one pass, kept in the context's memory for
+/// whoever checks a layout (a test at a laptop's window size).
+#[derive(Clone, Copy, Debug, Default)]
+struct SmallestPlot {
+    pass: u64,
+    height: f32,
+}
+
+fn smallest_plot_id() -> egui::Id {
+    egui::Id::unique("quadsim smallest plot")
+}
+
+/// Notes a plot of `visible_height` points drawn in this pass.
+fn note_drawn_plot(ui: &egui::Ui, visible_height: f32) {
+    let pass = ui.ctx().cumulative_pass_nr();
+    ui.ctx().data_mut(|d| {
+        let s = d.get_temp_mut_or_default::<SmallestPlot>(smallest_plot_id());
+        if s.pass != pass || s.height.is_nan() {
+            *s = SmallestPlot {
+                pass,
+                height: visible_height,
+            };
+        } else {
+            s.height = s.height.min(visible_height);
+        }
+    });
+}
+
+/// The visible height of the shortest plot the last pass drew, points (`None` if it drew none).
+pub fn smallest_plot_drawn(ctx: &egui::Context) -> Option<f32> {
+    let last = ctx.cumulative_pass_nr().checked_sub(1)?;
+    ctx.data(|d| d.get_temp::<SmallestPlot>(smallest_plot_id()))
+        .filter(|s| s.pass == last || s.pass == last + 1)
+        .map(|s| s.height)
+}
+
+/// The smallest height a plot keeps its labels whole at, points: the time axis below (its tick
+/// labels and its title, a text row each, with their gaps) and a data area that holds three
+/// labelled y ticks and the y axis's short title.
+pub fn min_plot_height(ui: &egui::Ui) -> f32 {
+    let row = y_label_height(ui);
+    2.0 * row + X_AXIS_GAPS + 3.0 * row
+}
+
+/// The gaps of the time axis: between the data area and the tick labels, and between those and
+/// the axis title, points.
+const X_AXIS_GAPS: f32 = 8.0;
+
 /// The height of a tick label, points: the closest two labelled y ticks may be.
 fn y_label_height(ui: &egui::Ui) -> f32 {
     ui.fonts_mut(|f| f.row_height(&egui::FontId::proportional(AXIS_FONT_SIZE)))
@@ -844,6 +892,7 @@ fn plot_with_extra_ui(
             plot_ui.vline(VLine::new("", t).color(cursor).width(1.0));
         }
     });
+    note_drawn_plot(ui, resp.response.rect.intersect(ui.clip_rect()).height());
     let visuals = ui.visuals();
     ui.painter().set(
         background,

@@ -6,18 +6,17 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use crate::control::ControllerSpec;
-use crate::control::adp::CriticWeights;
+use crate::control::{ControllerSpec, CriticWeights};
 use crate::disturbance::DisturbanceSpec;
-use crate::input_file::{
-    InputFileError, MAX_SCENARIO_FILE_BYTES, MAX_WEIGHTS_FILE_BYTES, read_text_limited,
-};
+use crate::input_file::{MAX_SCENARIO_FILE_BYTES, MAX_WEIGHTS_FILE_BYTES, read_text_limited};
 use crate::mismatch::Mismatch;
 use crate::model::Vehicle;
 use crate::reference::ReferenceSpec;
 use crate::sensors::SensorConfig;
 use crate::settings::{self, Describe, Range, Setting, Visitor};
 use crate::wind::WindConfig;
+
+pub use crate::error::ScenarioError;
 
 /// Initial state of the vehicle.
 #[derive(Clone, Debug, PartialEq, Default, Serialize, Deserialize)]
@@ -412,37 +411,6 @@ impl Describe for Scenario {
     }
 }
 
-/// A problem with a scenario.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum ScenarioError {
-    /// The TOML did not parse or did not match the schema (the message carries line and column).
-    #[error("{origin}: {message}")]
-    Parse {
-        /// File name or "scenario".
-        origin: String,
-        /// The parser's message.
-        message: String,
-    },
-    /// A value out of its allowed range.
-    #[error("{field} = {value}: {reason}")]
-    Invalid {
-        /// Dotted path of the field.
-        field: String,
-        /// The value given.
-        value: String,
-        /// What is allowed.
-        reason: String,
-    },
-    /// A file could not be read.
-    #[error("{path}: {message}")]
-    Io {
-        /// The path.
-        path: String,
-        /// What went wrong.
-        message: String,
-    },
-}
-
 /// Whether a JSON syntax error sits on a `NaN` or an `Infinity` (which JSON does not have but
 /// other tools write for non-finite numbers), so the message can say why it is refused.
 fn non_finite_literal_at(text: &str, e: &serde_json::Error) -> bool {
@@ -465,22 +433,6 @@ fn non_finite_literal_at(text: &str, e: &serde_json::Error) -> bool {
         .trim_start_matches(['+', '-'])
         .to_ascii_lowercase();
     word.starts_with("nan") || word.starts_with("inf")
-}
-
-impl From<InputFileError> for ScenarioError {
-    fn from(e: InputFileError) -> Self {
-        let message = e.to_string();
-        let path = match e {
-            InputFileError::Io { path, .. }
-            | InputFileError::TooLarge { path, .. }
-            | InputFileError::NotUtf8 { path, .. } => path,
-        };
-        let message = message
-            .strip_prefix(&format!("{path}: "))
-            .unwrap_or(&message)
-            .to_string();
-        ScenarioError::Io { path, message }
-    }
 }
 
 /// Scenarios and weight files compiled into the binary (so `quadsim run` works from any directory and
@@ -703,9 +655,10 @@ impl Scenario {
         )?)
     }
 
-    /// Loads the weights file named by the ADP controller's `weights_file`, if any, checking it.
+    /// Loads the weights file the controller names (`weights_file`, a kind with critics), if any,
+    /// checking it.
     pub fn load_weights(&self) -> Result<Option<CriticWeights>, ScenarioError> {
-        let Some(path) = self.controller.adp().and_then(|c| c.weights_file.as_ref()) else {
+        let Some(path) = self.controller.weights_file() else {
             return Ok(None);
         };
         let text = self.read_referenced(path)?;
@@ -720,7 +673,10 @@ impl Scenario {
         path: &str,
     ) -> Result<CriticWeights, ScenarioError> {
         let field = self
-            .path_of(&crate::control::adp::AdpConfig::WEIGHTS_FILE)
+            .controller
+            .kind()
+            .weights_file_setting()
+            .and_then(|s| self.path_of(s))
             .unwrap_or_else(|| "weights file".into());
         let field = field.as_str();
         let w: CriticWeights = serde_json::from_str(text).map_err(|e| {

@@ -17,8 +17,8 @@
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
-use crate::control::probing::SplitMix64;
 use crate::math::DetMath;
+use crate::math::SplitMix64;
 use crate::model::RigidBodyState;
 use crate::settings::{Describe, Range, Setting, Visitor};
 

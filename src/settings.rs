@@ -18,8 +18,7 @@
 
 use std::fmt::Write as _;
 
-use crate::control::adp::WeightInit;
-use crate::scenario::ScenarioError;
+use crate::error::ScenarioError;
 
 /// When a change of a setting takes effect in a running simulation.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -216,14 +215,15 @@ pub trait Visitor {
         current: &'static str,
         options: &[&'static str],
     ) -> Option<&'static str>;
-    /// A critic's initial weights (`n` basis terms).
-    fn weight_init(&mut self, s: &Setting, v: &mut WeightInit, n: usize);
     /// A list of described items; each item's settings are a section `key[i]`.
     fn list(&mut self, s: &Setting, v: &mut dyn DescribedList);
     /// A bound on setting `s` (entry `index` of a list) that depends on other settings (a rate at
     /// most 1/dt, a window inside the horizon): `value` must also lie in `range`. Only validation
     /// looks at it.
     fn constraint(&mut self, _s: &Setting, _index: Option<usize>, _value: f64, _range: Range) {}
+    /// The length of the list setting `s` (`found` entries) where another setting fixes how many
+    /// it must have (`expected`: one weight per basis term, say). Only validation looks at it.
+    fn count(&mut self, _s: &Setting, _found: usize, _expected: usize) {}
 }
 
 /// A number as a message shows it: as written (`0.25`, `1000`), or in scientific notation when
@@ -322,28 +322,6 @@ impl Visitor for Validator {
     fn choice(&mut self, _: &Setting, _: &'static str, _: &[&'static str]) -> Option<&'static str> {
         None
     }
-    fn weight_init(&mut self, s: &Setting, v: &mut WeightInit, n: usize) {
-        let field = join(&self.path, s.key);
-        match v {
-            WeightInit::Riccati => {}
-            WeightInit::RiccatiTimes(k) => {
-                self.check(format!("{field}.riccati_times"), &Range::symmetric(1e3), *k)
-            }
-            WeightInit::Uniform(w) => self.check(field, &s.range, *w),
-            WeightInit::Values(w) => {
-                if w.len() != n {
-                    self.fail(
-                        field.clone(),
-                        format!("{} entries", w.len()),
-                        format!("must have exactly {n} entries"),
-                    );
-                }
-                for (i, x) in w.iter().enumerate() {
-                    self.check(format!("{field}[{i}]"), &s.range, *x);
-                }
-            }
-        }
-    }
     fn list(&mut self, s: &Setting, v: &mut dyn DescribedList) {
         for k in 0..v.len() {
             self.section(&item_key(s.key, k), s.label, &mut |vis| {
@@ -359,6 +337,15 @@ impl Visitor for Validator {
                 field.push_str(&format!("[{i}]"));
             }
             self.fail(field, value, range.reason());
+        }
+    }
+    fn count(&mut self, s: &Setting, found: usize, expected: usize) {
+        if found != expected {
+            self.fail(
+                join(&self.path, s.key),
+                format!("{found} entries"),
+                format!("must have exactly {expected} entries"),
+            );
         }
     }
 }
@@ -644,34 +631,6 @@ impl Visitor for PathAccess<'_> {
             }
         }
     }
-    fn weight_init(&mut self, s: &Setting, v: &mut WeightInit, n: usize) {
-        if !self.here(s.key) {
-            return;
-        }
-        self.found = Some(match &self.write {
-            None => Ok(match v {
-                WeightInit::Riccati => Value::Text("riccati".into()),
-                WeightInit::RiccatiTimes(k) => Value::Text(format!("riccati_times = {k}")),
-                WeightInit::Uniform(w) => Value::Number(*w),
-                WeightInit::Values(w) => Value::Numbers(w.clone()),
-            }),
-            Some(Value::Text(t)) if t == "riccati" => {
-                *v = WeightInit::Riccati;
-                Ok(Value::Text(t.clone()))
-            }
-            Some(Value::Number(x)) => {
-                *v = WeightInit::Uniform(*x);
-                Ok(Value::Number(*x))
-            }
-            Some(Value::Numbers(w)) if w.len() == n => {
-                *v = WeightInit::Values(w.clone());
-                Ok(Value::Numbers(w.clone()))
-            }
-            Some(other) => Err(format!(
-                "expected \"riccati\", a number or a list of {n} numbers, found {other}"
-            )),
-        });
-    }
     fn list(&mut self, s: &Setting, v: &mut dyn DescribedList) {
         for k in 0..v.len() {
             self.section(&item_key(s.key, k), s.label, &mut |vis| {
@@ -808,15 +767,6 @@ impl Visitor for Lister {
             e.options = options.to_vec();
         }
         None
-    }
-    fn weight_init(&mut self, s: &Setting, v: &mut WeightInit, _n: usize) {
-        let value = match v {
-            WeightInit::Riccati => Value::Text("riccati".into()),
-            WeightInit::RiccatiTimes(k) => Value::Text(format!("riccati_times = {k}")),
-            WeightInit::Uniform(w) => Value::Number(*w),
-            WeightInit::Values(w) => Value::Numbers(w.clone()),
-        };
-        self.push(s, value);
     }
     fn list(&mut self, s: &Setting, v: &mut dyn DescribedList) {
         // The list itself, its items' numbers one after the other, then each item's settings

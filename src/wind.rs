@@ -12,8 +12,8 @@
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
-use crate::control::probing::SplitMix64;
 use crate::math::DetMath;
+use crate::math::SplitMix64;
 use crate::settings::{Describe, Range, Setting, Visitor};
 
 /// Feet per metre: the MIL-F-8785C formulas are written in feet.

@@ -35,6 +35,18 @@ fn click(h: &mut Harness<'static, QuadsimApp>, label: &str) {
     h.run_steps(2);
 }
 
+/// Opens the tab of the plot group `group` (the default layout shows two groups at a time, as
+/// tabs of two panes).
+fn show_plots(h: &mut Harness<'static, QuadsimApp>, group: quadsim::app::PlotGroup) {
+    assert!(
+        h.state_mut()
+            .dock
+            .bring_to_front(quadsim::app::Pane::Plots(group)),
+        "{group:?} in the layout"
+    );
+    h.run_steps(2);
+}
+
 #[test]
 fn play_advances_time_and_pause_holds_it() {
     let mut h = app("paper-tracking");
@@ -649,6 +661,7 @@ fn wind_is_drawn_and_plotted_when_the_scenario_has_wind() {
     let mut h = app("windy-helix");
     h.state_mut().state.run_to(26.0);
     h.run_steps(3);
+    show_plots(&mut h, quadsim::app::PlotGroup::Wind);
     let state = &h.state().state;
     let frame = state.scene_frame();
     let wind = frame.wind.expect("a wind arrow");
@@ -684,18 +697,31 @@ fn plots_of_channels_the_run_lacks_are_hidden() {
     for (name, critics) in [("pd-baseline", false), ("paper-tracking", true)] {
         let mut h = app(name);
         h.run_steps(3);
-        for title in critic_plots {
-            assert_eq!(
-                h.query_by_label(title).is_some(),
-                critics,
-                "{name}: {title}"
-            );
+        use quadsim::app::PlotGroup;
+        // Every group's tab in turn: a plot is there when its group is open and the run has
+        // its channels.
+        let mut seen = std::collections::BTreeSet::new();
+        for group in [
+            PlotGroup::Weights,
+            PlotGroup::PwmHjb,
+            PlotGroup::Disturbances,
+        ] {
+            show_plots(&mut h, group);
+            for title in critic_plots
+                .iter()
+                .chain(&["Motor PWM", "Disturbance force d_p vs estimate"])
+            {
+                if h.query_by_label(title).is_some() {
+                    seen.insert(*title);
+                }
+            }
         }
-        assert!(h.query_by_label("Motor PWM").is_some(), "{name}");
+        for title in critic_plots {
+            assert_eq!(seen.contains(title), critics, "{name}: {title}");
+        }
+        assert!(seen.contains("Motor PWM"), "{name}");
         // Without observers the disturbance plot has no estimate.
-        let estimate = h
-            .query_by_label("Disturbance force d_p vs estimate")
-            .is_some();
+        let estimate = seen.contains("Disturbance force d_p vs estimate");
         assert_eq!(estimate, critics, "{name}");
     }
 }
@@ -991,7 +1017,8 @@ fn a_pane_is_maximised_and_restored() {
     let mut h = app("paper-tracking");
     h.run_steps(3);
     let layout = pane_rects(&h);
-    assert!(layout.len() >= 6, "{layout:?}");
+    // Tuning, 3D view, metrics and the two plot panes' open tabs.
+    assert!(layout.len() >= 5, "{layout:?}");
     let metrics = h
         .state()
         .dock
@@ -1192,6 +1219,7 @@ fn hovering_a_plot_shows_the_readout() {
         h.query_by_label_contains("at t = ").is_none(),
         "no readout before hovering"
     );
+    show_plots(&mut h, quadsim::app::PlotGroup::PwmHjb);
     // The PWM plot lies under its title: point at its middle, right of the y axis.
     let title = h.get_by_label("Motor PWM").rect();
     let pointer = egui::pos2(title.left() + 120.0, title.bottom() + 30.0);
@@ -1402,4 +1430,34 @@ fn the_distance_plot_shows_w_c2_against_its_riccati_weights() {
         "{name} = {value} at t = {} in the readout",
         sample.t
     );
+}
+
+/// At a laptop's window size (1280x720) every plot of the default layout is at least as tall as
+/// its labels need: the time axis below the data (its tick labels and its title, a row of the axis
+/// font each, and 8 points of gaps) and three labelled y ticks (a row each). Six plot groups one
+/// above the other left each plot about 50 points, cutting the time axis's labels. Every group's
+/// tab is opened in turn (`windy-helix` has all six), with the comparison run on.
+#[test]
+fn every_plot_of_the_default_layout_at_1280x720_is_as_tall_as_its_labels_need() {
+    let mut h = app("windy-helix");
+    h.state_mut()
+        .state
+        .set_ghost(Some(quadsim::app::GhostKind::ObserversToggled));
+    h.state_mut().state.run_to(5.0);
+    h.run_steps(3);
+    let row = h
+        .ctx
+        .fonts_mut(|f| f.row_height(&egui::FontId::proportional(10.5)))
+        .ceil();
+    let need = 2.0 * row + 8.0 + 3.0 * row;
+    for group in quadsim::app::PlotGroup::ALL {
+        show_plots(&mut h, group);
+        let shortest = quadsim::plots::smallest_plot_drawn(&h.ctx)
+            .unwrap_or_else(|| panic!("{}: no plot drawn", group.title()));
+        assert!(
+            shortest >= need,
+            "{}: a plot {shortest:.0} points tall, its labels need {need:.0}",
+            group.title()
+        );
+    }
 }

@@ -256,7 +256,7 @@ fn cli_run_learn_compare_write_their_outputs() {
     ]);
     assert_eq!(code, 0, "{err}");
     assert!(out.contains("W_c1 learned"), "{out}");
-    let w: quadsim::control::adp::CriticWeights =
+    let w: quadsim::control::CriticWeights =
         serde_json::from_str(&std::fs::read_to_string(&weights).expect("w")).expect("weights json");
     assert_eq!((w.w_c1.len(), w.w_c2.len()), (9, 33));
 

@@ -9,8 +9,8 @@
 //!   the linearised attitude error from half and from twice it, with the stabilising term off; the
 //!   paper's own law from the same start does not get there.
 
-use quadsim::control::basis::{ATTITUDE_BASIS, POSITION_BASIS};
-use quadsim::control::critic::{CriticSettings, regressor_scales};
+use quadsim::control::adp::basis::{ATTITUDE_BASIS, POSITION_BASIS};
+use quadsim::control::adp::critic::{CriticSettings, regressor_scales};
 use quadsim::scenario::Scenario;
 use quadsim::sim::{Metrics, PAPER_W_C1, Simulation};
 

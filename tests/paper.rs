@@ -2,7 +2,7 @@
 
 use std::sync::OnceLock;
 
-use quadsim::control::adp::CriticWeights;
+use quadsim::control::CriticWeights;
 use quadsim::scenario::Scenario;
 use quadsim::sim::{Metrics, PAPER_W_C1, Simulation};
 

@@ -317,7 +317,7 @@ fn observers_converge_to_a_constant_disturbance_at_the_theorem_1_rate() {
 /// The sparse gradients of both critic bases agree with central finite differences of the terms.
 #[test]
 fn critic_basis_gradients_match_finite_differences() {
-    use quadsim::control::basis::{ATTITUDE_BASIS, POSITION_BASIS, power_table};
+    use quadsim::control::adp::basis::{ATTITUDE_BASIS, POSITION_BASIS, power_table};
     let e = [0.3, -0.2, 0.15, -0.4, 0.25, 0.1];
     let h = 1e-6;
     for m in POSITION_BASIS.iter().chain(ATTITUDE_BASIS.iter()) {

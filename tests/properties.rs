@@ -180,7 +180,17 @@ fn drawn_scenarios_both_finish_and_diverge() {
             })
             .collect();
         let s = drawn_scenario(&d);
-        let mut sim = Simulation::new(&s).expect("builds");
+        let mut sim = match Simulation::new(&s) {
+            Ok(sim) => sim,
+            // As in the property above: drawn LQR weights with no stabilising gain are refused
+            // with the field, which is neither a finished nor a diverged run.
+            Err(SimError::Scenario(ScenarioError::Invalid { reason, .. }))
+                if s.controller.kind_name() == "lqr" && reason.contains("LQR") =>
+            {
+                continue;
+            }
+            Err(e) => panic!("a valid scenario builds: {e:?}"),
+        };
         match sim.run_to_end(|_| {}) {
             Ok(()) => finished += 1,
             Err(e) => {

@@ -217,7 +217,7 @@ fn the_same_seed_gives_the_same_noise_and_another_seed_other_noise() {
 /// as if it were a disturbance. A second-order position loop `m (s^2 + 2 zeta w s + w^2)` driven by
 /// white force noise of two-sided density `(L sigma_v)^2 dt` has the position variance
 /// `(L sigma_v)^2 dt / (4 zeta w^3 m^2)`; with the loop's bandwidth w of about 1.2 rad/s and
-/// damping near 1 (the Riccati gains of Q_1, R_1; src/control/probing.rs) taken low, w = 1 rad/s
+/// damping near 1 (the Riccati gains of Q_1, R_1; src/control/adp/probing.rs) taken low, w = 1 rad/s
 /// and zeta = 0.5, that bounds the noise's share of the error per axis: the steady RMS with noise
 /// stays within the noiseless RMS plus three of it. The argument is linear: it holds while the
 /// motors do not saturate (checked; at twice the velocity noise they do, and the bound fails).

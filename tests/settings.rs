@@ -280,3 +280,78 @@ fn a_printed_built_in_scenario_runs_from_any_directory() {
     assert_eq!(code, 0, "{err}");
     assert!(out.contains("without observers"), "{out}");
 }
+
+/// A critic's initial weights are described as a form (`initial_weights.kind`) and that form's
+/// numbers: each form is read and written by path, the described table form parses to the same
+/// weights as the short forms, a list of the wrong length is refused naming the field and the
+/// count, and the short forms are what a scenario is written back as (share links unchanged).
+#[test]
+fn initial_weights_are_a_described_form_with_its_numbers() {
+    use quadsim::control::adp::WeightInit;
+    let base = Scenario::builtin("paper-tracking").expect("built-in");
+    let critic = |s: &Scenario| {
+        s.controller
+            .adp()
+            .expect("the paper's controller")
+            .position_critic
+            .initial_weights
+            .clone()
+    };
+    assert_eq!(critic(&base), WeightInit::Uniform(3.0));
+    let path = "controller.position_critic.initial_weights";
+    assert_eq!(
+        base.get(&format!("{path}.kind")).expect("kind"),
+        Value::Text("uniform".into())
+    );
+    assert_eq!(
+        base.get(&format!("{path}.value")).expect("value"),
+        Value::Number(3.0)
+    );
+    let mut s = base.clone();
+    s.set(&format!("{path}.kind"), Value::Text("riccati_times".into()))
+        .expect("a form");
+    s.set(&format!("{path}.riccati_times"), Value::Number(0.5))
+        .expect("its factor");
+    assert_eq!(critic(&s), WeightInit::RiccatiTimes(0.5));
+    s.set(&format!("{path}.kind"), Value::Text("values".into()))
+        .expect("a form");
+    assert_eq!(critic(&s), WeightInit::Values(vec![0.0; 9]));
+    let e = s
+        .set(&format!("{path}.kind"), Value::Text("several".into()))
+        .expect_err("no such form");
+    assert!(e.to_string().contains("riccati_times"), "{e}");
+
+    let text = |form: &str| {
+        base.to_toml_string().expect("serialises").replace(
+            "initial_weights = 3.0",
+            &format!("initial_weights = {form}"),
+        )
+    };
+    for (form, want) in [
+        (
+            "{ kind = \"uniform\", value = 3.0 }",
+            WeightInit::Uniform(3.0),
+        ),
+        ("{ kind = \"riccati\" }", WeightInit::Riccati),
+        ("{ riccati_times = 0.25 }", WeightInit::RiccatiTimes(0.25)),
+        (
+            "{ kind = \"riccati_times\", riccati_times = 0.25 }",
+            WeightInit::RiccatiTimes(0.25),
+        ),
+    ] {
+        let parsed = Scenario::from_toml_str(&text(form), "test").expect(form);
+        assert_eq!(critic(&parsed), want, "{form}");
+    }
+    let e = Scenario::from_toml_str(&text("{ kind = \"uniform\" }"), "test").expect_err("no value");
+    assert!(e.to_string().contains("value"), "{e}");
+    let e = Scenario::from_toml_str(&text("[1.0, 2.0]"), "test").expect_err("2 of 9 weights");
+    let e = e.to_string();
+    assert!(
+        e.contains("initial_weights.values") && e.contains("9 entries"),
+        "{e}"
+    );
+    // Written back in the short forms.
+    let toml = base.to_toml_string().expect("serialises");
+    assert!(toml.contains("initial_weights = 3.0"), "{toml}");
+    assert!(toml.contains("initial_weights = \"riccati\""), "{toml}");
+}

@@ -866,7 +866,7 @@ fn a_base_scenarios_weights_file_travels_with_its_results_folder() {
     quadsim::sweep::merge::merge_into(&shards, &merged).expect("merges");
     std::fs::remove_dir_all(&src).expect("the original files go");
 
-    let expected: quadsim::control::adp::CriticWeights =
+    let expected: quadsim::control::CriticWeights =
         serde_json::from_str(&weights_text).expect("weights json");
     for dir in [&whole, &merged] {
         assert_eq!(read(dir, "w/learned.json"), weights_text.as_bytes());

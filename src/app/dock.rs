@@ -19,8 +19,9 @@ use egui_tiles::{
 
 use super::ControlRects;
 use super::icons;
-use super::layout::{self, PlotGroups};
+use super::layout;
 use super::state::AppState;
+use super::state::plot_groups::PlotGroup;
 use super::tuning;
 use crate::render::ScenePaint;
 
@@ -29,66 +30,6 @@ pub const LAYOUT_KEY: &str = "quadsim-layout";
 /// The version of the remembered layout: a layout of another version gives the default one.
 /// Bump it when a pane is added, removed or renamed.
 pub const LAYOUT_VERSION: u32 = 1;
-
-/// One group of plots of the plot panel.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
-pub enum PlotGroup {
-    /// Critic weights W_c1, W_c2.
-    Weights,
-    /// d_p, d_a and their estimates.
-    Disturbances,
-    /// Wind and air-relative velocity.
-    Wind,
-    /// Position and attitude with their references (and the measurement error with noise).
-    States,
-    /// Tracking errors.
-    Errors,
-    /// PWM and HJB residual.
-    PwmHjb,
-}
-
-impl PlotGroup {
-    /// Every group, in the default layout's order.
-    pub const ALL: [PlotGroup; 6] = [
-        PlotGroup::Weights,
-        PlotGroup::Disturbances,
-        PlotGroup::Wind,
-        PlotGroup::States,
-        PlotGroup::Errors,
-        PlotGroup::PwmHjb,
-    ];
-
-    /// The tab title.
-    pub fn title(self) -> &'static str {
-        match self {
-            PlotGroup::Weights => "Weights",
-            PlotGroup::Disturbances => "Disturbances",
-            PlotGroup::Wind => "Wind",
-            PlotGroup::States => "States",
-            PlotGroup::Errors => "Errors",
-            PlotGroup::PwmHjb => "PWM / HJB",
-        }
-    }
-
-    /// Whether `groups` shows this group (its switch in the Settings menu).
-    pub fn shown_mut(self, groups: &mut PlotGroups) -> &mut bool {
-        match self {
-            PlotGroup::Weights => &mut groups.weights,
-            PlotGroup::Disturbances => &mut groups.disturbances,
-            PlotGroup::Wind => &mut groups.wind,
-            PlotGroup::States => &mut groups.states,
-            PlotGroup::Errors => &mut groups.errors,
-            PlotGroup::PwmHjb => &mut groups.pwm_hjb,
-        }
-    }
-
-    /// The selection of this group alone.
-    pub fn only(self) -> PlotGroups {
-        let mut groups = PlotGroups::NONE;
-        *self.shown_mut(&mut groups) = true;
-        groups
-    }
-}
 
 /// One pane of the layout.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -135,25 +76,29 @@ impl Pane {
     }
 }
 
-/// The default layout: tuning | 3D view over metrics | the plot groups one above the other. At
-/// 1280 points the middle column is about 440 points wide, enough for the metrics table with a
-/// comparison run (both columns) without scrolling sideways.
+/// The default layout: tuning | 3D view over metrics | the plot groups as tabs of two panes, one
+/// above the other (the learning: weights, disturbances, wind; the flight: states, errors,
+/// PWM/HJB). At 1280×720 points each pane is about 300 points tall, so every plot keeps the height
+/// its axis labels need ([`crate::plots::min_plot_height`]); six groups one above the other would
+/// leave each about 50. At 1280 points the middle column is about 440 points wide, enough for the
+/// metrics table with a comparison run (both columns) without scrolling sideways.
 pub fn default_tree() -> Tree<Pane> {
     let mut tiles = Tiles::default();
-    let tabs = |tiles: &mut Tiles<Pane>, pane: Pane| {
-        let id = tiles.insert_pane(pane);
-        tiles.insert_tab_tile(vec![id])
+    let tabs = |tiles: &mut Tiles<Pane>, panes: &[Pane]| {
+        let ids = panes.iter().map(|p| tiles.insert_pane(*p)).collect();
+        tiles.insert_tab_tile(ids)
     };
-    let tuning = tabs(&mut tiles, Pane::Tuning);
-    let scene = tabs(&mut tiles, Pane::Scene);
-    let metrics = tabs(&mut tiles, Pane::Metrics);
+    let tuning = tabs(&mut tiles, &[Pane::Tuning]);
+    let scene = tabs(&mut tiles, &[Pane::Scene]);
+    let metrics = tabs(&mut tiles, &[Pane::Metrics]);
     let middle = tiles.insert_vertical_tile(vec![scene, metrics]);
     set_shares(&mut tiles, middle, &[(scene, 1.6), (metrics, 1.0)]);
-    let groups: Vec<TileId> = PlotGroup::ALL
-        .into_iter()
-        .map(|g| tabs(&mut tiles, Pane::Plots(g)))
-        .collect();
-    let plots = tiles.insert_vertical_tile(groups);
+    let (learning, flight) = PlotGroup::ALL.split_at(3);
+    let learning: Vec<Pane> = learning.iter().map(|g| Pane::Plots(*g)).collect();
+    let flight: Vec<Pane> = flight.iter().map(|g| Pane::Plots(*g)).collect();
+    let upper = tabs(&mut tiles, &learning);
+    let lower = tabs(&mut tiles, &flight);
+    let plots = tiles.insert_vertical_tile(vec![upper, lower]);
     let root = tiles.insert_horizontal_tile(vec![tuning, middle, plots]);
     set_shares(
         &mut tiles,
@@ -290,6 +235,13 @@ impl Dock {
         self.maximized = pane;
     }
 
+    /// Makes `pane` the open tab of its tab group (and its ancestors'), so it is drawn from the
+    /// next frame on; false if the layout has no such pane.
+    pub fn bring_to_front(&mut self, pane: Pane) -> bool {
+        self.tree
+            .make_active(|_, tile| matches!(tile, Tile::Pane(p) if *p == pane))
+    }
+
     /// `pane`'s rectangle in the last frame (points); `None` where it was not shown (hidden,
     /// behind another tab, or another pane maximised).
     pub fn pane_rect(&self, pane: Pane) -> Option<egui::Rect> {
@@ -412,7 +364,11 @@ impl Behavior<Pane> for PaneBehavior<'_> {
                 Pane::Plots(g) => {
                     let rows = layout::group_rows(g, state);
                     let h = ui.available_height();
-                    layout::plot_rows_ui(ui, state, &rows, h);
+                    // A pane shorter than its plots' labels need scrolls rather than cuts them.
+                    egui::ScrollArea::vertical()
+                        .id_salt(("plots scroll", g.title()))
+                        .auto_shrink([false, false])
+                        .show(ui, |ui| layout::plot_rows_ui(ui, state, &rows, h));
                 }
                 Pane::Tuning => {
                     if tuning::tuning_ui(ui, &mut state.draft, &state.scenario) {

@@ -299,10 +299,7 @@ impl AppState {
     /// Makes the scenario's weights file resolve from `path`'s folder: a file on disk is written
     /// absolute; an embedded one (built-in scenarios) is copied next to the saved scenario.
     fn relocate_weights_file(&self, s: &mut Scenario, path: &Path) -> Result<(), String> {
-        let Some(c) = s.controller.adp_mut() else {
-            return Ok(());
-        };
-        let Some(w) = c.weights_file.clone() else {
+        let Some(w) = s.controller.weights_file().map(str::to_string) else {
             return Ok(());
         };
         if w.starts_with(crate::scenario::BUILTIN_PREFIX) {
@@ -321,13 +318,13 @@ impl AppState {
             if !target.exists() {
                 write_text(&target, &text)?;
             }
-            if let Some(c) = s.controller.adp_mut() {
-                c.weights_file = Some(name);
+            if let Some(file) = s.controller.weights_file_mut() {
+                *file = Some(name);
             }
         } else if let Ok(abs) = std::fs::canonicalize(&resolved)
-            && let Some(c) = s.controller.adp_mut()
+            && let Some(file) = s.controller.weights_file_mut()
         {
-            c.weights_file = Some(abs.display().to_string());
+            *file = Some(abs.display().to_string());
         }
         Ok(())
     }
@@ -387,9 +384,9 @@ impl AppState {
     pub fn load_weights(&mut self) {
         let path = PathBuf::from(self.view.settings.paths.weights.trim());
         match std::fs::canonicalize(&path) {
-            Ok(abs) => match self.draft.scenario.controller.adp_mut() {
-                Some(c) => {
-                    c.weights_file = Some(abs.display().to_string());
+            Ok(abs) => match self.draft.scenario.controller.weights_file_mut() {
+                Some(file) => {
+                    *file = Some(abs.display().to_string());
                     self.set_info(format!(
                         "weights {} will be used from the next reset",
                         path.display()

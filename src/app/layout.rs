@@ -5,47 +5,15 @@
 use std::sync::Arc;
 
 use eframe::egui::{self, Color32, RichText};
-use serde::{Deserialize, Serialize};
 
-use super::dock::PlotGroup;
 use super::state::AppState;
+use super::state::plot_groups::{PlotGroup, PlotGroups};
 use super::theme::error_color;
 use super::wind_view::{self, Run};
 use crate::plots::{self, PlotKind, PlotOptions};
 use crate::render::{ScenePaint, scene_ui};
 use crate::sim::Metrics;
 use crate::telemetry::Channels;
-
-/// Which plot groups the plot panel shows.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(default)]
-pub struct PlotGroups {
-    /// Critic weights W_c1, W_c2.
-    pub weights: bool,
-    /// d_p, d_a and their estimates.
-    pub disturbances: bool,
-    /// Position and attitude with their references.
-    pub states: bool,
-    /// Tracking errors.
-    pub errors: bool,
-    /// PWM and HJB residual.
-    pub pwm_hjb: bool,
-    /// Wind and air-relative velocity (when the scenario has wind).
-    pub wind: bool,
-}
-
-impl Default for PlotGroups {
-    fn default() -> Self {
-        Self {
-            weights: true,
-            disturbances: true,
-            states: true,
-            errors: true,
-            pwm_hjb: true,
-            wind: true,
-        }
-    }
-}
 
 /// One panel of the layout (`quadsim screenshot --view`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -153,16 +121,6 @@ impl PlotGroups {
         }
         rows
     }
-
-    /// No group.
-    pub const NONE: PlotGroups = PlotGroups {
-        weights: false,
-        disturbances: false,
-        states: false,
-        errors: false,
-        pwm_hjb: false,
-        wind: false,
-    };
 }
 
 /// The plot rows of one group that the run's channels have (none: the pane is hidden).
@@ -283,8 +241,9 @@ pub fn plot_rows_ui(ui: &mut egui::Ui, state: &AppState, rows: &[Vec<PanelPlot>]
         ui.weak("no plots selected");
         return;
     }
-    // Title and spacing take about 26 points per row.
-    let h = (avail_h / rows.len() as f32 - 26.0).max(60.0);
+    // Title and spacing take about 26 points per row; a plot never gets less than its labels
+    // need (a pane too short for its rows scrolls).
+    let h = (avail_h / rows.len() as f32 - 26.0).max(plots::min_plot_height(ui));
     // Two columns.
     let width_px = 0.5 * ui.available_width() * ui.ctx().pixels_per_point();
     let opts = plot_options(state, h, width_px);

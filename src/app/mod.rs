@@ -46,14 +46,15 @@ use crate::render::{SceneCallbackResources, ScenePaint, error_colormap};
 use crate::scenario::Scenario;
 use crate::web_state::{CssRect, PublishedControls, PublishedGhost, PublishedState, srgb8};
 
-pub use controls::{RunControls, TimeWindow};
-pub use dock::{Dock, Pane, PlotGroup};
+pub use dock::{Dock, Pane};
 #[cfg(not(target_arch = "wasm32"))]
 pub use files::NativeFiles as PlatformFiles;
 #[cfg(target_arch = "wasm32")]
 pub use files_web::WebFiles as PlatformFiles;
-pub use ghost::{GhostKind, GhostRun};
-pub use layout::{PlotGroups, View};
+pub use layout::View;
+pub use state::comparison::{GhostKind, GhostRun};
+pub use state::plot_groups::{PlotGroup, PlotGroups};
+pub use state::run_controls::{RunControls, TimeWindow};
 pub use state::{
     AppState, Draft, FilePaths, Notice, PRESETS, UiState, ViewState, default_scenario,
 };

@@ -11,7 +11,6 @@ use eframe::egui::{self, RichText};
 
 use super::state::Draft;
 use super::theme::{attention_color, error_color};
-use crate::control::adp::WeightInit;
 use crate::scenario::Scenario;
 use crate::settings::{Apply, Describe, DescribedList, Setting, Visitor, item_key, join};
 
@@ -242,28 +241,6 @@ impl Visitor for TuningVisitor<'_> {
                 .labelled_by(l)
         });
         (kind != current).then_some(kind)
-    }
-    fn weight_init(&mut self, s: &Setting, v: &mut WeightInit, _n: usize) {
-        self.row(s, |ui, l| {
-            let mut riccati = matches!(v, WeightInit::Riccati);
-            let mut r = ui.checkbox(&mut riccati, "Riccati").labelled_by(l);
-            if r.changed() {
-                *v = if riccati {
-                    WeightInit::Riccati
-                } else {
-                    WeightInit::Uniform(1.0)
-                };
-            }
-            match v {
-                WeightInit::Uniform(w) => r = r.union(drag(ui, w, l)),
-                WeightInit::Values(w) => {
-                    ui.weak(format!("{} explicit values", w.len()));
-                }
-                WeightInit::RiccatiTimes(k) => r = r.union(drag(ui, k, l)),
-                WeightInit::Riccati => {}
-            }
-            r
-        });
     }
     fn list(&mut self, s: &Setting, v: &mut dyn DescribedList) {
         // A row with the count and an add button, then one section per item with a remove button.

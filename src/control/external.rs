@@ -18,8 +18,8 @@ use serde::{Deserialize, Serialize};
 use super::{
     BuildContext, ControlInput, ControlOutput, Controller, ControllerKind, ControllerState,
 };
+use crate::error::ScenarioError;
 use crate::model::{Vehicle, Wrench};
-use crate::scenario::ScenarioError;
 use crate::settings::{Describe, Visitor};
 
 /// Settings of the external controller: none (the command is the caller's).

@@ -13,7 +13,7 @@
 //! Each evaluation:
 //! - feed-forward: the force the reference asks for, `F_ff = m (a_d + g e3) + k v_d - d_p_hat`, gives
 //!   the reference thrust `T_ff = |F_ff|` and attitude `Θ_ff` (thrust along `F_ff`, yaw psi_d, as
-//!   [`se3::desired_attitude`](super::se3::desired_attitude)), with body rates
+//!   [`attitude::desired_attitude`](super::attitude::desired_attitude)), with body rates
 //!   `ω_ff = W⁻¹(Θ_ff) [0, 0, psi_d']` (eq. 85) and torque `τ_ff = ω_ff × I ω_ff` (eq. 86);
 //! - the error `δx = [p - P_d, v - v_d, Θ - Θ_ff, ω - ω_ff]`, its horizontal position and velocity
 //!   rotated into the heading frame of the vehicle's yaw (so that one gain serves every heading),
@@ -28,14 +28,14 @@ use nalgebra::{Matrix4, SMatrix, SVector, Vector3};
 use serde::{Deserialize, Serialize};
 
 use super::attitude::steady_state_torque;
+use super::attitude::{desired_attitude, euler_from_rotation};
 use super::observer::{ObserverConfig, OptionalObservers, describe_section};
 use super::riccati::lqr_gain;
-use super::se3::{desired_attitude, euler_from_rotation};
 use super::{
     BuildContext, ControlInput, ControlOutput, Controller, ControllerKind, ControllerState,
 };
+use crate::error::ScenarioError;
 use crate::model::{Vehicle, Wrench, body_rates_from_euler_rates};
-use crate::scenario::ScenarioError;
 use crate::settings::{Describe, Range, Setting, Visitor};
 
 /// The number of states of the hover linearisation.

@@ -1,35 +1,49 @@
-//! Controllers. The paper's robust approximate-optimal controller lives in [`adp`]; the baselines
-//! are the PD cascade [`pd`], the SE(3) geometric controller [`se3`], LQR about hover [`lqr`] and a
-//! PX4-style PID cascade [`pid`], each of which can use the paper's disturbance observers
-//! ([`observer::OptionalObservers`]); every controller implements [`Controller`], so any of them plugs into the
-//! same closed loop. The scenario's `[controller]` section is a [`ControllerSpec`]: `kind` picks
-//! the controller (registered in the `controllers!` list below), the rest are that kind's settings.
+//! Controllers. The paper's robust approximate-optimal controller lives in [`adp`] (with the parts
+//! only it uses: critics, bases, probing); the baselines are the PD cascade [`pd`], the SE(3)
+//! geometric controller [`se3`], LQR about hover [`lqr`] and a PX4-style PID cascade [`pid`], each
+//! of which can use the paper's disturbance observers ([`observer::OptionalObservers`]); every
+//! controller implements [`Controller`], so any of them plugs into the same closed loop. The
+//! scenario's `[controller]` section is a [`ControllerSpec`]: `kind` picks the controller
+//! (registered by one line in the `kinds!` list below, [`crate::registry`]), the rest are that
+//! kind's settings.
+//!
+//! What the simulation, sweeps, the CLI and the app ask of a kind beyond flying it (does it learn,
+//! its critics' targets, its probing seed, its weights file) are methods of [`ControllerKind`] with
+//! defaults, so none of them names a kind; a new kind overrides what it has.
+//!
+//! # Adding a controller (the PD controller, `pd.rs`, as the example)
+//!
+//! 1. One file, `src/control/pd.rs`:
+//!    - the settings, `PdConfig` (`Serialize`, `Deserialize` with `deny_unknown_fields` and
+//!      `default`, a `Default` with the values and where they come from), and its `Describe`: one
+//!      `Setting` per field (key, label, unit, range, live or reset, help);
+//!    - the controller, `PdController`, implementing [`Controller`]: `evaluate` writes the PWM
+//!      command, the state's derivative and the telemetry every controller publishes;
+//!      `initial_state`, `channels` and the optional observers where it has them;
+//!    - `impl ControllerKind for PdConfig`: `build` returns the boxed controller (and
+//!      `observers_mut`, `learns`, ... where the kind has them).
+//! 2. One line in `kinds!` below: `"pd" => Pd(pd::PdConfig),` (it declares the file as the
+//!    module `control::pd` too).
+//! 3. A scenario flies it with `[controller] kind = "pd"` (`assets/scenarios/pd-baseline.toml`);
+//!    the tuning panel, validation, the share link, `quadsim compare --controllers`, the app's
+//!    comparison run and docs/settings.md have it at once.
 
-pub mod adp;
 pub mod attitude;
-pub mod basis;
 pub mod command_filter;
-pub mod critic;
-pub mod external;
-pub mod lqr;
 pub mod observer;
-pub mod pd;
-pub mod pid;
-pub mod probing;
 pub mod riccati;
-pub mod se3;
 
 use nalgebra::{SVector, Vector3, Vector4};
 
-use serde::{Deserialize, Deserializer, Serialize};
+use serde::{Deserialize, Serialize};
 
+use crate::error::ScenarioError;
 use crate::math::Real;
 use crate::model::{
     AttitudeTrig, MassProperties, RigidBodyState, Vehicle, Wrench, saturate_pwm, wrench_from_pwm,
 };
 use crate::reference::ReferenceSample;
-use crate::scenario::ScenarioError;
-use crate::settings::{Describe, Setting, Visitor};
+use crate::settings::{Describe, Setting};
 use crate::telemetry::{ATTITUDE_BASIS_LEN, Channels, POSITION_BASIS_LEN};
 
 /// Size of the controller's continuous state (observer auxiliaries, filters, critic weights): what
@@ -213,7 +227,45 @@ pub struct BuildContext<'a> {
     /// The scenario's seed.
     pub seed: u64,
     /// Learned critic weights (from a weights file) replacing the configured initial weights.
-    pub weights: Option<&'a adp::CriticWeights>,
+    pub weights: Option<&'a CriticWeights>,
+}
+
+/// Learned weights of both critics, as `quadsim learn` writes them (the weights file of a kind
+/// with critics, [`ControllerKind::weights_file`]).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CriticWeights {
+    /// W_c1 (9 entries).
+    pub w_c1: Vec<f64>,
+    /// W_c2 (33 entries).
+    pub w_c2: Vec<f64>,
+    /// Simulated time the weights were learned over, s.
+    #[serde(default)]
+    pub learned_for: f64,
+    /// Name of the scenario that learned them.
+    #[serde(default)]
+    pub scenario: String,
+}
+
+/// What a kind with critics' learning should reach on a vehicle: the Riccati weights of its
+/// linearised error systems (the position critic's is the exact optimum, the attitude critic's
+/// the small-angle one), and how far learned weights are from them.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CriticTargets {
+    /// The position critic's target W_c1.
+    pub w_c1: Option<[f64; POSITION_BASIS_LEN]>,
+    /// The attitude critic's target W_c2 (quadratic terms; the higher-order terms' target is 0).
+    pub w_c2: Option<[f64; ATTITUDE_BASIS_LEN]>,
+}
+
+impl CriticTargets {
+    /// Largest deviation of the quadratic terms of learned attitude weights `w_c2` from the
+    /// target's ([`adp::basis::quadratic_deviation`]); `None` without an attitude target.
+    pub fn w_c2_quadratic_deviation(&self, w_c2: &[f64]) -> Option<f64> {
+        self.w_c2
+            .as_ref()
+            .map(|target| adp::basis::quadratic_deviation(w_c2, target))
+    }
 }
 
 /// What every kind of controller's settings provide: their description and how to build the
@@ -225,71 +277,60 @@ pub trait ControllerKind: Describe {
     fn observers_mut(&mut self) -> Option<&mut observer::ObserverConfig> {
         None
     }
+
+    // What the simulation, sweeps, the CLI and the app ask of a kind that learns or adapts. Each
+    // has a default for a kind without the thing, so callers never name a kind.
+
+    /// Whether the kind's update laws run during the flight (its parameters learn).
+    fn learns(&self) -> bool {
+        false
+    }
+    /// The targets of the kind's critics on `vehicle`, for a kind with critics.
+    fn critic_targets(&self, _vehicle: &Vehicle) -> Option<CriticTargets> {
+        None
+    }
+    /// The seed of the probing signal (`None` inside: the scenario's seed), for a kind that
+    /// learns with one.
+    fn probing_seed_mut(&mut self) -> Option<&mut Option<u64>> {
+        None
+    }
+    /// The weights file setting (`None` inside: no file), for a kind whose initial weights a
+    /// learned weights file can replace.
+    fn weights_file_mut(&mut self) -> Option<&mut Option<String>> {
+        None
+    }
+    /// The weights file, if the kind has one and names a file.
+    fn weights_file(&self) -> Option<&str> {
+        None
+    }
+    /// The description of the weights file setting (its path names the file in messages).
+    fn weights_file_setting(&self) -> Option<&'static Setting> {
+        None
+    }
+    /// Writes learned weights into the settings as explicit initial weights and forgets the
+    /// weights file (the same flight without the file). False for a kind without critics.
+    fn set_initial_weights(&mut self, _weights: CriticWeights) -> bool {
+        false
+    }
+    /// Multiplies the cost weights (Q by `q`, R by `r`) of a kind whose law minimises a stated
+    /// cost; false for a kind without one (the app's comparison run offers it where true).
+    fn scale_cost(&mut self, _q: f64, _r: f64) -> bool {
+        false
+    }
+    /// Multiplies the learning rates of a kind that learns; false for a kind that does not.
+    fn scale_learning_rates(&mut self, _k: f64) -> bool {
+        false
+    }
 }
 
-/// Registers the kinds of controller: `"toml name" => Variant(Settings)`.
-macro_rules! controllers {
-    ($($kind:literal => $variant:ident($ty:ty)),* $(,)?) => {
-        /// The scenario's `[controller]`: which controller flies, and its settings. Without a
-        /// `kind` key the paper's controller (`"adp"`) is meant.
-        #[derive(Clone, Debug, PartialEq, Serialize)]
-        #[serde(tag = "kind")]
-        // A config, built once per run: its size does not matter.
-        #[allow(clippy::large_enum_variant)]
-        pub enum ControllerSpec {
-            $(
-                #[doc = concat!("`kind = \"", $kind, "\"`")]
-                #[serde(rename = $kind)]
-                $variant($ty),
-            )*
-        }
-
-        /// The TOML names of every kind of controller.
-        pub const CONTROLLER_KINDS: &[&str] = &[$($kind),*];
-
-        impl ControllerSpec {
-            /// Short name of the kind.
-            pub fn kind_name(&self) -> &'static str {
-                match self {
-                    $(ControllerSpec::$variant(_) => $kind,)*
-                }
-            }
-            /// The default settings of a kind, by its TOML name.
-            pub fn default_of(kind: &str) -> Option<Self> {
-                match kind {
-                    $($kind => Some(ControllerSpec::$variant(<$ty>::default())),)*
-                    _ => None,
-                }
-            }
-            /// The chosen kind's settings.
-            pub fn kind(&self) -> &dyn ControllerKind {
-                match self {
-                    $(ControllerSpec::$variant(c) => c,)*
-                }
-            }
-            fn kind_mut(&mut self) -> &mut dyn ControllerKind {
-                match self {
-                    $(ControllerSpec::$variant(c) => c,)*
-                }
-            }
-            /// Parses a kind's settings from the rest of the `[controller]` table.
-            fn from_table(kind: &str, table: toml::Table) -> Result<Self, String> {
-                match kind {
-                    $($kind => toml::Value::Table(table)
-                        .try_into::<$ty>()
-                        .map(ControllerSpec::$variant)
-                        .map_err(|e| e.to_string().trim_end().to_string()),)*
-                    other => Err(format!(
-                        "unknown controller kind \"{other}\"; known kinds: {}",
-                        CONTROLLER_KINDS.join(", ")
-                    )),
-                }
-            }
-        }
-    };
-}
-
-controllers! {
+crate::registry::kinds! {
+    /// The scenario's `[controller]`: which controller flies, and its settings. Without a
+    /// `kind` key the paper's controller (`"adp"`) is meant.
+    // A config, built once per run: its size does not matter.
+    #[allow(clippy::large_enum_variant)]
+    pub enum ControllerSpec: dyn ControllerKind;
+    names CONTROLLER_KINDS, setting KIND;
+    default "adp" in "controller";
     "adp" => Adp(adp::AdpConfig),
     "pd" => Pd(pd::PdConfig),
     "se3" => Se3(se3::Se3Config),
@@ -310,34 +351,48 @@ impl Default for ControllerSpec {
     }
 }
 
-impl<'de> Deserialize<'de> for ControllerSpec {
-    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        use serde::de::Error;
-        let mut table = toml::Table::deserialize(d)?;
-        let kind = match table.remove("kind") {
-            None => "adp".to_string(),
-            Some(toml::Value::String(s)) => s,
-            Some(other) => {
-                return Err(D::Error::custom(format!(
-                    "kind must be one of {}, found {other}",
-                    CONTROLLER_KINDS.join(", ")
-                )));
-            }
-        };
-        ControllerSpec::from_table(&kind, table)
-            .map_err(|e| D::Error::custom(format!("in [controller] (kind = \"{kind}\"): {e}")))
-    }
-}
-
 impl ControllerSpec {
-    /// The paper's controller's settings, if it is the chosen kind.
+    /// Whether the chosen kind learns during the flight ([`ControllerKind::learns`]).
+    pub fn learns(&self) -> bool {
+        self.kind().learns()
+    }
+    /// The chosen kind's critic targets on `vehicle` ([`ControllerKind::critic_targets`]).
+    pub fn critic_targets(&self, vehicle: &Vehicle) -> Option<CriticTargets> {
+        self.kind().critic_targets(vehicle)
+    }
+    /// The probing seed of the chosen kind ([`ControllerKind::probing_seed_mut`]).
+    pub fn probing_seed_mut(&mut self) -> Option<&mut Option<u64>> {
+        self.kind_mut().probing_seed_mut()
+    }
+    /// The weights file the chosen kind names ([`ControllerKind::weights_file`]).
+    pub fn weights_file(&self) -> Option<&str> {
+        self.kind().weights_file()
+    }
+    /// The chosen kind's weights file setting ([`ControllerKind::weights_file_mut`]).
+    pub fn weights_file_mut(&mut self) -> Option<&mut Option<String>> {
+        self.kind_mut().weights_file_mut()
+    }
+    /// See [`ControllerKind::set_initial_weights`].
+    pub fn set_initial_weights(&mut self, weights: CriticWeights) -> bool {
+        self.kind_mut().set_initial_weights(weights)
+    }
+    /// See [`ControllerKind::scale_cost`].
+    pub fn scale_cost(&mut self, q: f64, r: f64) -> bool {
+        self.kind_mut().scale_cost(q, r)
+    }
+    /// See [`ControllerKind::scale_learning_rates`].
+    pub fn scale_learning_rates(&mut self, k: f64) -> bool {
+        self.kind_mut().scale_learning_rates(k)
+    }
+    /// The paper's controller's settings, if it is the chosen kind (its tests and the sweep's
+    /// lanes ask; everything else asks the kind's methods above).
     pub fn adp(&self) -> Option<&adp::AdpConfig> {
         match self {
             ControllerSpec::Adp(c) => Some(c),
             _ => None,
         }
     }
-    /// The paper's controller's settings, mutable, if it is the chosen kind.
+    /// The paper's controller's settings, mutable, if it is the chosen kind (for its tests).
     pub fn adp_mut(&mut self) -> Option<&mut adp::AdpConfig> {
         match self {
             ControllerSpec::Adp(c) => Some(c),
@@ -357,17 +412,6 @@ impl ControllerSpec {
 
 /// The `kind` setting of `[controller]`.
 pub const KIND: Setting = Setting::new("kind", "controller", "which controller flies");
-
-impl Describe for ControllerSpec {
-    fn describe(&mut self, v: &mut dyn Visitor) {
-        if let Some(kind) = v.choice(&KIND, self.kind_name(), CONTROLLER_KINDS)
-            && let Some(new) = ControllerSpec::default_of(kind)
-        {
-            *self = new;
-        }
-        self.kind_mut().describe(v);
-    }
-}
 
 impl Default for ControlTelemetry {
     fn default() -> Self {

@@ -16,8 +16,8 @@ use super::observer::{ObserverConfig, OptionalObservers, describe_section};
 use super::{
     BuildContext, ControlInput, ControlOutput, Controller, ControllerKind, ControllerState,
 };
+use crate::error::ScenarioError;
 use crate::model::{Vehicle, Wrench};
-use crate::scenario::ScenarioError;
 use crate::settings::{Describe, Range, Setting, Visitor};
 
 /// Settings of the PD baseline: the gains as natural frequencies and damping ratios of the error

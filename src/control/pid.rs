@@ -43,13 +43,13 @@
 use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 
+use super::attitude::{desired_attitude, euler_from_rotation};
 use super::observer::{ObserverConfig, OptionalObservers, describe_section};
-use super::se3::{desired_attitude, euler_from_rotation};
 use super::{
     BuildContext, ControlInput, ControlOutput, Controller, ControllerKind, ControllerState,
 };
+use crate::error::ScenarioError;
 use crate::model::{Vehicle, Wrench, world_from_body};
-use crate::scenario::ScenarioError;
 use crate::settings::{Describe, Range, Setting, Visitor};
 
 /// Settings of the PX4-style cascade, in PX4's units (its parameter names beside each field).

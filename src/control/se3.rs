@@ -17,13 +17,13 @@
 use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 
+use super::attitude::{desired_attitude, euler_from_rotation};
 use super::observer::{ObserverConfig, OptionalObservers, describe_section};
 use super::{
     BuildContext, ControlInput, ControlOutput, Controller, ControllerKind, ControllerState,
 };
-use crate::math::DetMath;
+use crate::error::ScenarioError;
 use crate::model::{Vehicle, Wrench, world_from_body};
-use crate::scenario::ScenarioError;
 use crate::settings::{Describe, Range, Setting, Visitor};
 
 /// Gains of the SE(3) controller (RotorPy's `SE3Control` defaults).
@@ -112,24 +112,6 @@ pub fn attitude_error(
     let r = world_from_body;
     let rd = world_from_desired;
     0.5 * vee(&(rd.transpose() * r - r.transpose() * rd))
-}
-
-/// The desired attitude from the desired force direction and the reference yaw.
-pub fn desired_attitude(force_world: &Vector3<f64>, yaw: f64) -> Matrix3<f64> {
-    let b3 = force_world.normalize();
-    let (s, c) = yaw.dsin_cos();
-    let c1 = Vector3::new(c, s, 0.0);
-    let b2 = b3.cross(&c1).normalize();
-    let b1 = b2.cross(&b3);
-    Matrix3::from_columns(&[b1, b2, b3])
-}
-
-/// Z-Y-X Euler angles `[phi, theta, psi]` of a rotation (the inverse of eq. 7).
-pub fn euler_from_rotation(r: &Matrix3<f64>) -> Vector3<f64> {
-    let theta = (-r[(2, 0)]).clamp(-1.0, 1.0).dasin();
-    let phi = r[(2, 1)].datan2(r[(2, 2)]);
-    let psi = r[(1, 0)].datan2(r[(0, 0)]);
-    Vector3::new(phi, theta, psi)
 }
 
 /// The SE(3) geometric controller.
@@ -222,18 +204,5 @@ mod tests {
                 "{a}: {e}"
             );
         }
-    }
-
-    #[test]
-    fn desired_attitude_points_the_thrust_along_the_force_with_the_yaw() {
-        let f = Vector3::new(1.0, -2.0, 15.0);
-        let r = desired_attitude(&f, 0.4);
-        assert!((r.column(2) - f.normalize()).norm() < 1e-12);
-        assert!((r.transpose() * r - Matrix3::identity()).norm() < 1e-12);
-        assert!((r.determinant() - 1.0).abs() < 1e-12);
-        // Hover: the desired attitude is the pure yaw.
-        let hover = desired_attitude(&Vector3::new(0.0, 0.0, 1.0), 0.4);
-        assert!((hover - world_from_body(&Vector3::new(0.0, 0.0, 0.4))).norm() < 1e-12);
-        assert!((euler_from_rotation(&hover) - Vector3::new(0.0, 0.0, 0.4)).norm() < 1e-12);
     }
 }

@@ -1,19 +1,42 @@
 //! Compound disturbances d_p (force, inertial frame) and d_a (torque, body frame) of eqs. 4–5.
 //!
 //! Each kind is one file with its settings beside it; [`DisturbanceSpec`] is the scenario's
-//! `[disturbance]` section, one variant per kind, registered in the `disturbances!` list below.
-
-pub mod constant;
-pub mod none;
-pub mod paper;
-pub mod sinusoids;
+//! `[disturbance]` section, one variant per kind, registered by one line in the `kinds!` list
+//! below ([`crate::registry`]). The plant feels the disturbance; no controller sees it.
+//!
+//! # Adding a disturbance (a force step as the example)
+//!
+//! 1. One file, `src/disturbance/step.rs` (`constant.rs` is the model to copy from):
+//!
+//!    ```text
+//!    use super::{Disturbance, DisturbanceKind, norm};
+//!    use crate::settings::{Describe, Range, Setting, Visitor};
+//!
+//!    /// d_p = `force` from `at` on, d_a = 0.
+//!    #[derive(Clone, Debug, PartialEq, Default, Serialize, Deserialize)]
+//!    #[serde(deny_unknown_fields)]
+//!    pub struct Step { pub force: [f64; 3], pub at: f64 }
+//!
+//!    impl Disturbance for Step {
+//!        fn at(&self, t: f64) -> (Vector3<f64>, Vector3<f64>) { ... }
+//!    }
+//!    impl DisturbanceKind for Step {
+//!        fn amplitude_bound(&self) -> (f64, f64) { (norm(&self.force), 0.0) }
+//!    }
+//!    impl Describe for Step {                        // one Setting per field
+//!        fn describe(&mut self, v: &mut dyn Visitor) { ... }
+//!    }
+//!    ```
+//!
+//! 2. One line in `kinds!` below: `"step" => Step(step::Step),` (it declares the file as the
+//!    module `disturbance::step` too).
+//! 3. A scenario uses it with `[disturbance] kind = "step"`; validation, the tuning panel, the
+//!    share link, sweeps and docs/settings.md have its settings at once.
 
 pub use sinusoids::SineTerm;
 
+use crate::settings::{Describe, Setting};
 use nalgebra::Vector3;
-use serde::{Deserialize, Serialize};
-
-use crate::settings::{Describe, Setting, Visitor};
 
 /// A compound disturbance as a function of time: the template every disturbance fulfils.
 pub trait Disturbance {
@@ -32,61 +55,11 @@ fn norm(b: &[f64; 3]) -> f64 {
     (b[0] * b[0] + b[1] * b[1] + b[2] * b[2]).sqrt()
 }
 
-/// Registers the kinds of disturbance: `"toml name" => Variant(Type)`.
-macro_rules! disturbances {
-    ($($kind:literal => $variant:ident($ty:ty)),* $(,)?) => {
-        /// The scenario's `[disturbance]`: one of the disturbances quadsim ships, chosen by `kind`.
-        #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-        #[serde(tag = "kind")]
-        pub enum DisturbanceSpec {
-            $(
-                #[doc = concat!("`kind = \"", $kind, "\"`")]
-                #[serde(rename = $kind)]
-                $variant($ty),
-            )*
-        }
-
-        /// The TOML names of every kind of disturbance.
-        pub const DISTURBANCE_KINDS: &[&str] = &[$($kind),*];
-
-        impl DisturbanceSpec {
-            /// Short name of the kind.
-            pub fn kind_name(&self) -> &'static str {
-                match self {
-                    $(DisturbanceSpec::$variant(_) => $kind,)*
-                }
-            }
-            /// The default disturbance of a kind, by its TOML name.
-            pub fn default_of(kind: &str) -> Option<Self> {
-                match kind {
-                    $($kind => Some(DisturbanceSpec::$variant(<$ty>::default())),)*
-                    _ => None,
-                }
-            }
-            /// The chosen kind's own settings and behaviour.
-            pub fn kind(&self) -> &dyn DisturbanceKind {
-                match self {
-                    $(DisturbanceSpec::$variant(d) => d,)*
-                }
-            }
-            fn kind_mut(&mut self) -> &mut dyn DisturbanceKind {
-                match self {
-                    $(DisturbanceSpec::$variant(d) => d,)*
-                }
-            }
-        }
-
-        impl Disturbance for DisturbanceSpec {
-            fn at(&self, t: f64) -> (Vector3<f64>, Vector3<f64>) {
-                match self {
-                    $(DisturbanceSpec::$variant(d) => d.at(t),)*
-                }
-            }
-        }
-    };
-}
-
-disturbances! {
+crate::registry::kinds! {
+    /// The scenario's `[disturbance]`: one of the disturbances quadsim ships, chosen by `kind`.
+    pub enum DisturbanceSpec: dyn DisturbanceKind;
+    names DISTURBANCE_KINDS, setting KIND;
+    dispatch Disturbance::at(&self, t: f64) -> (Vector3<f64>, Vector3<f64>);
     "paper" => Paper(paper::PaperDisturbance),
     "constant" => Constant(constant::Constant),
     "sinusoids" => Sinusoids(sinusoids::Sinusoids),
@@ -113,14 +86,3 @@ impl DisturbanceSpec {
 
 /// The `kind` setting of `[disturbance]`.
 pub const KIND: Setting = Setting::new("kind", "disturbance", "which compound disturbance acts");
-
-impl Describe for DisturbanceSpec {
-    fn describe(&mut self, v: &mut dyn Visitor) {
-        if let Some(kind) = v.choice(&KIND, self.kind_name(), DISTURBANCE_KINDS)
-            && let Some(new) = DisturbanceSpec::default_of(kind)
-        {
-            *self = new;
-        }
-        self.kind_mut().describe(v);
-    }
-}

@@ -1,13 +1,46 @@
 //! Desired trajectories P_d(t), psi_d(t) with analytic derivatives (Assumption 3).
 //!
 //! Each kind of trajectory is one file with its settings beside it; [`ReferenceSpec`] is the
-//! scenario's `[reference]` section, one variant per kind, registered in the `references!` list
-//! below. Adding a trajectory is a new file plus one line there.
-
-pub mod circle;
-pub mod helix;
-pub mod hover;
-pub mod lissajous;
+//! scenario's `[reference]` section, one variant per kind, registered by one line in the
+//! `kinds!` list below ([`crate::registry`]).
+//!
+//! # Adding a trajectory (a spiral as the example)
+//!
+//! 1. One file, `src/reference/spiral.rs` (`hover.rs` is the shortest model to copy from):
+//!
+//!    ```text
+//!    use super::{Reference, ReferenceKind, ReferenceSample, YawProfile, describe_yaw};
+//!    use crate::settings::{Describe, Range, Setting, Visitor};
+//!
+//!    /// A horizontal spiral: `P_d = [(r0 + k t) cos(w t), (r0 + k t) sin(w t), h]`.
+//!    #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+//!    #[serde(deny_unknown_fields, default)]
+//!    pub struct Spiral { pub radius: f64, pub growth: f64, pub omega: f64, pub height: f64, pub yaw: YawProfile }
+//!
+//!    impl Default for Spiral { ... }                 // the values a scenario without them gets
+//!    impl Reference for Spiral {                       // P_d, v_d, a_d and the yaw at t
+//!        fn sample(&self, t: f64) -> ReferenceSample { ... }
+//!    }
+//!    impl ReferenceKind for Spiral {
+//!        fn yaw(&self) -> &YawProfile { &self.yaw }
+//!    }
+//!    impl Describe for Spiral {                        // one Setting per field
+//!        fn describe(&mut self, v: &mut dyn Visitor) {
+//!            const RADIUS: Setting = Setting::new("radius", "radius r0", "radius at t = 0")
+//!                .unit("m").range(Range::positive(100.0));
+//!            v.number(&RADIUS, &mut self.radius);
+//!            // ... growth, omega, height ...
+//!            describe_yaw(&mut self.yaw, v);
+//!        }
+//!    }
+//!    ```
+//!
+//! 2. One line in `kinds!` below: `"spiral" => Spiral(spiral::Spiral),` (it declares the file
+//!    as the module `reference::spiral` too).
+//! 3. A scenario flies it with `[reference] kind = "spiral"`; validation, the tuning panel, the
+//!    share link, sweeps (`reference.radius = { uniform = [0.5, 2] }`) and docs/settings.md
+//!    (`quadsim settings`) have its settings at once. Test `sample`'s derivatives against finite
+//!    differences, as `tests/physics.rs` does for the built-in kinds.
 
 use crate::math::{DetMath, Real};
 use crate::settings::{Describe, Range, Setting, Visitor};
@@ -94,61 +127,11 @@ pub trait ReferenceKind: Reference + Describe {
     fn yaw(&self) -> &YawProfile;
 }
 
-/// Registers the kinds of reference: `"toml name" => Variant(Type)`.
-macro_rules! references {
-    ($($kind:literal => $variant:ident($ty:ty)),* $(,)?) => {
-        /// The scenario's `[reference]`: one of the trajectories quadsim ships, chosen by `kind`.
-        #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-        #[serde(tag = "kind")]
-        pub enum ReferenceSpec {
-            $(
-                #[doc = concat!("`kind = \"", $kind, "\"`")]
-                #[serde(rename = $kind)]
-                $variant($ty),
-            )*
-        }
-
-        /// The TOML names of every kind of reference.
-        pub const REFERENCE_KINDS: &[&str] = &[$($kind),*];
-
-        impl ReferenceSpec {
-            /// Short name of the kind.
-            pub fn kind_name(&self) -> &'static str {
-                match self {
-                    $(ReferenceSpec::$variant(_) => $kind,)*
-                }
-            }
-            /// The default reference of a kind, by its TOML name.
-            pub fn default_of(kind: &str) -> Option<Self> {
-                match kind {
-                    $($kind => Some(ReferenceSpec::$variant(<$ty>::default())),)*
-                    _ => None,
-                }
-            }
-            /// The chosen kind's own settings and behaviour.
-            pub fn kind(&self) -> &dyn ReferenceKind {
-                match self {
-                    $(ReferenceSpec::$variant(r) => r,)*
-                }
-            }
-            fn kind_mut(&mut self) -> &mut dyn ReferenceKind {
-                match self {
-                    $(ReferenceSpec::$variant(r) => r,)*
-                }
-            }
-        }
-
-        impl Reference for ReferenceSpec {
-            fn sample(&self, t: f64) -> ReferenceSample {
-                match self {
-                    $(ReferenceSpec::$variant(r) => r.sample(t),)*
-                }
-            }
-        }
-    };
-}
-
-references! {
+crate::registry::kinds! {
+    /// The scenario's `[reference]`: one of the trajectories quadsim ships, chosen by `kind`.
+    pub enum ReferenceSpec: dyn ReferenceKind;
+    names REFERENCE_KINDS, setting KIND;
+    dispatch Reference::sample(&self, t: f64) -> ReferenceSample;
     "helix" => Helix(helix::Helix),
     "hover" => Hover(hover::Hover),
     "circle" => Circle(circle::Circle),
@@ -175,17 +158,6 @@ impl ReferenceSpec {
 
 /// The `kind` setting of `[reference]`.
 pub const KIND: Setting = Setting::new("kind", "reference type", "which trajectory to follow");
-
-impl Describe for ReferenceSpec {
-    fn describe(&mut self, v: &mut dyn Visitor) {
-        if let Some(kind) = v.choice(&KIND, self.kind_name(), REFERENCE_KINDS)
-            && let Some(new) = ReferenceSpec::default_of(kind)
-        {
-            *self = new;
-        }
-        self.kind_mut().describe(v);
-    }
-}
 
 /// `a cos(w t)` with its first two derivatives, from `(sin, cos)` of `w t`.
 fn harmonic_cos_of(a: f64, w: f64, (s, c): (f64, f64)) -> (f64, f64, f64) {

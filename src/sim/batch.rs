@@ -9,6 +9,11 @@
 //! and linear drag, instantaneous motors, the controller evaluated at every RK4 stage, and the
 //! same step and horizon in every lane (any parameter may differ: masses, gains, weights,
 //! disturbance phases). Any other sample flies alone ([`Simulation::lane_law`] says which).
+//!
+//! This is the one file outside `control/` that names the paper's controller's types: flying
+//! its law in lanes is the point of the file, so it calls [`adp_law`] and the critics' residuals
+//! directly rather than through the [`crate::control::Controller`] trait (whose methods take one
+//! sample at a time).
 
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -16,11 +21,11 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use nalgebra::{Vector3, Vector4};
 
 use super::Simulation;
+use crate::control::adp::basis::{AttitudeBasis, PositionBasis};
+use crate::control::adp::critic::residual_given;
 use crate::control::adp::{
     AdpLaw, AdpSignals, adp_law, attitude_error_drift, layout, position_error_drift,
 };
-use crate::control::basis::{AttitudeBasis, PositionBasis};
-use crate::control::critic::residual_given;
 use crate::control::{Actuation, ControllerState};
 use crate::math::Real;
 use crate::math::lanes::{F64x4, LANES, Mask4};

@@ -13,10 +13,9 @@ use std::sync::Arc;
 
 use nalgebra::{Vector3, Vector4};
 
-use crate::control::adp::{CriticWeights, position_riccati_weights};
 use crate::control::external::{CommandError, ExternalCommand};
 use crate::control::{
-    Actuator, BuildContext, ControlInput, ControlOutput, Controller, ControllerState,
+    Actuator, BuildContext, ControlInput, ControlOutput, Controller, ControllerState, CriticWeights,
 };
 use crate::disturbance::{Disturbance, DisturbanceSpec};
 use crate::model::{
@@ -27,8 +26,8 @@ use crate::reference::{Reference, ReferenceSample, ReferenceSpec};
 use crate::scenario::{Scenario, ScenarioError};
 use crate::sensors::Sensors;
 use crate::telemetry::{
-    ATTITUDE_BASIS_LEN, Channels, CriticChannels, MeasuredState, ObserverEstimates, Recording,
-    Sample,
+    ATTITUDE_BASIS_LEN, Channels, CriticChannels, MeasuredState, ObserverEstimates,
+    POSITION_BASIS_LEN, Recording, Sample,
 };
 use crate::wind::WindField;
 pub use metrics::{Metrics, MetricsAccumulator, PAPER_W_C1, PAPER_W_C2};
@@ -98,17 +97,19 @@ impl Default for ExogenousMemo {
     }
 }
 
-/// The Riccati-optimal W_c1 of the scenario's position critic, if its controller has one.
-fn riccati_w_c1(scenario: &Scenario) -> Option<[f64; 9]> {
-    let adp = scenario.controller.adp()?;
-    position_riccati_weights(&scenario.vehicle, &adp.position_critic)
-}
+/// The Riccati-optimal W_c1 of the scenario's position critic (the exact optimum) and the
+/// Riccati W_c2 of the small-angle attitude error for its Q_2, R_2 (the linearisation's optimum:
+/// the quadratic terms; the higher-order terms' target is 0), where its controller has critics.
+type RiccatiTargets = (
+    Option<[f64; POSITION_BASIS_LEN]>,
+    Option<[f64; ATTITUDE_BASIS_LEN]>,
+);
 
-/// The Riccati W_c2 of the small-angle attitude error for the scenario's Q_2, R_2 (the
-/// linearisation's optimum: the quadratic terms; the higher-order terms' target is 0).
-fn riccati_w_c2(scenario: &Scenario) -> Option<[f64; ATTITUDE_BASIS_LEN]> {
-    let adp = scenario.controller.adp()?;
-    crate::control::adp::attitude_riccati_weights(&scenario.vehicle, &adp.attitude_critic)
+fn riccati_targets(scenario: &Scenario) -> RiccatiTargets {
+    scenario
+        .controller
+        .critic_targets(&scenario.vehicle)
+        .map_or((None, None), |t| (t.w_c1, t.w_c2))
 }
 
 /// The wind the plant feels through its air-relative velocity, or `None` when it feels none
@@ -222,6 +223,7 @@ impl Simulation {
             .map(|r| ((1.0 / (r * dt)).round() as u64).max(1));
         let ctrl = controller.initial_state();
         let channels = channels_of(controller.as_ref(), scenario);
+        let targets = riccati_targets(scenario);
         let mut sim = Self {
             scenario: scenario.clone(),
             vehicle: scenario.plant(),
@@ -247,8 +249,8 @@ impl Simulation {
                 scenario.run.steady_start(),
                 scenario.run.estimation_start(),
             ),
-            riccati_w_c1: riccati_w_c1(scenario),
-            riccati_w_c2: riccati_w_c2(scenario),
+            riccati_w_c1: targets.0,
+            riccati_w_c2: targets.1,
             memo: ExogenousMemo::default(),
             table: None,
             wind: air_relative_wind(scenario),
@@ -364,7 +366,7 @@ impl Simulation {
     }
 
     /// The Riccati W_c2 of the small-angle attitude error for the scenario's Q_2, R_2 (the
-    /// attitude critic's target near hover; [`crate::control::adp::attitude_riccati_weights`]).
+    /// attitude critic's target near hover; [`crate::control::ControllerKind::critic_targets`]).
     pub fn riccati_w_c2(&self) -> Option<[f64; ATTITUDE_BASIS_LEN]> {
         self.riccati_w_c2
     }
@@ -484,8 +486,7 @@ impl Simulation {
                 .controller_rate
                 .map(|r| ((1.0 / (r * self.dt)).round() as u64).max(1));
         }
-        self.riccati_w_c1 = riccati_w_c1(scenario);
-        self.riccati_w_c2 = riccati_w_c2(scenario);
+        (self.riccati_w_c1, self.riccati_w_c2) = riccati_targets(scenario);
         self.memo = ExogenousMemo::default();
         self.table = None;
         // The steady wind and the gusts apply now; the turbulence runs on as it was (its settings

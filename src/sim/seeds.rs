@@ -49,7 +49,7 @@ pub fn learn_seeds(
     seeds: &[u64],
     threads: Option<usize>,
 ) -> Result<Vec<SeedOutcome>, ScenarioError> {
-    if scenario.controller.adp().is_none() {
+    if scenario.controller.clone().probing_seed_mut().is_none() {
         return Err(ScenarioError::Invalid {
             field: scenario
                 .path_of(&crate::control::KIND)
@@ -65,8 +65,8 @@ pub fn learn_seeds(
     let next = AtomicUsize::new(0);
     let run = |seed: u64| {
         let mut s = scenario.clone();
-        if let Some(c) = s.controller.adp_mut() {
-            c.probing.seed = Some(seed);
+        if let Some(probing_seed) = s.controller.probing_seed_mut() {
+            *probing_seed = Some(seed);
         }
         let result = Simulation::new(&s).and_then(|mut sim| {
             sim.run_to_end(|_| {})?;
@@ -134,7 +134,7 @@ mod tests {
         for (o, &seed) in two.iter().zip(&seeds) {
             assert_eq!(o.seed, seed);
             let mut single = s.clone();
-            single.controller.adp_mut().expect("adp").probing.seed = Some(seed);
+            *single.controller.probing_seed_mut().expect("probing") = Some(seed);
             let mut sim = Simulation::new(&single).expect("builds");
             sim.run_to_end(|_| {}).expect("runs");
             assert_eq!(o.result.as_ref().ok(), Some(&sim.metrics()));

@@ -198,8 +198,8 @@ impl OpenedSweep {
     fn inline_attached_weights(&self, scenario: &mut Scenario) -> Result<(), ScenarioError> {
         let Some(path) = scenario
             .controller
-            .adp()
-            .and_then(|c| c.weights_file.clone())
+            .weights_file()
+            .map(str::to_string)
             .filter(|p| !p.starts_with(crate::scenario::BUILTIN_PREFIX))
         else {
             return Ok(());
@@ -213,12 +213,7 @@ impl OpenedSweep {
             return Ok(());
         };
         let weights = scenario.weights_from_json(text, &path)?;
-        if let Some(adp) = scenario.controller.adp_mut() {
-            use crate::control::adp::WeightInit;
-            adp.position_critic.initial_weights = WeightInit::Values(weights.w_c1);
-            adp.attitude_critic.initial_weights = WeightInit::Values(weights.w_c2);
-            adp.weights_file = None;
-        }
+        scenario.controller.set_initial_weights(weights);
         Ok(())
     }
 }

@@ -3,7 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::scenario::ScenarioError;
+use crate::error::ScenarioError;
 
 use super::results::{BASE_FILE, Results, SWEEP_FILE};
 

@@ -2,6 +2,7 @@
 //! sharded across machines, with per-group summaries (docs/sweep.md).
 //!
 //! - [`spec`]: the sweep file (base scenario, samples or grid, distributions, groups);
+//! - [`load`]: reading one: parsing it and checking it, a drawn scenario of every grid point;
 //! - [`sampler`]: drawing sample `i` alone, deterministically (counter-based SplitMix64 streams);
 //! - [`runner`]: flying the samples in sweep mode on worker threads, checkpointing the results;
 //! - [`results`]: the rows as CSV and Parquet, the per-group summary;
@@ -10,6 +11,7 @@
 //! - `figures` (feature `gui`): summary plots through the offscreen plot pipeline.
 
 pub mod folder;
+pub mod load;
 pub mod merge;
 pub mod results;
 pub mod runner;

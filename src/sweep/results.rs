@@ -9,10 +9,22 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use crate::scenario::ScenarioError;
+use crate::error::ScenarioError;
 use crate::sim::Metrics;
 
-use super::spec::ColumnKind;
+/// The type of a parameter's column.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ColumnKind {
+    /// A real number.
+    Float,
+    /// A whole number (seeds, list values written as integers).
+    Integer,
+    /// Text (kinds, file names).
+    Text,
+    /// A switch.
+    Bool,
+}
 
 /// One value of a results table.
 #[derive(Clone, Debug, PartialEq)]

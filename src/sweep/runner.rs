@@ -183,19 +183,19 @@ pub fn fingerprint(spec: &SweepSpec) -> String {
 /// the same text, so the fingerprint holds) resolves it. Built-in weights need no copy; an absolute
 /// path, or one that leaves the folder, is left where it is.
 pub fn kept_weights_path(base: &Scenario) -> Option<String> {
-    let path = base.controller.adp()?.weights_file.as_ref()?;
+    let path = base.controller.weights_file()?;
     let inside = !path.starts_with(crate::scenario::BUILTIN_PREFIX)
         && Path::new(path)
             .components()
             .all(|c| matches!(c, std::path::Component::Normal(_)));
-    inside.then(|| path.clone())
+    inside.then(|| path.to_string())
 }
 
 /// Writes a file of the results folder atomically, creating its parent folders.
 pub(crate) fn write_kept_file(
     path: &Path,
     bytes: &[u8],
-) -> Result<(), crate::scenario::ScenarioError> {
+) -> Result<(), crate::error::ScenarioError> {
     let io = |e| super::results::io_error(path, e);
     if let Some(parent) = path.parent() {
         std::fs::create_dir_all(parent).map_err(io)?;
@@ -403,7 +403,7 @@ fn sample_rows(
         };
         match end {
             SampleEnd::Done(m, critics) => {
-                let learning = drawn.scenario.controller.adp().is_some_and(|c| c.learning);
+                let learning = drawn.scenario.controller.learns();
                 row.metrics = metric_values(&m, critics, learning);
                 row.failure = None;
             }
@@ -439,7 +439,7 @@ pub fn keep_recording(spec: &SweepSpec, index: u64, dir: &Path) -> Result<(), Sw
     let sampler = Sampler::new(spec);
     let columns = sampler.columns();
     let drawn = sampler.sample(index, &columns)?;
-    let io = |path: &Path, e: std::io::Error| crate::scenario::ScenarioError::Io {
+    let io = |path: &Path, e: std::io::Error| crate::error::ScenarioError::Io {
         path: path.display().to_string(),
         message: e.to_string(),
     };
@@ -448,7 +448,7 @@ pub fn keep_recording(spec: &SweepSpec, index: u64, dir: &Path) -> Result<(), Sw
     crate::atomic_file::write_bytes_atomic(&toml, text.as_bytes()).map_err(|e| io(&toml, e))?;
     let mut sim = Simulation::new(&drawn.scenario).map_err(|e| match e {
         SimError::Scenario(s) => s,
-        other => crate::scenario::ScenarioError::Invalid {
+        other => crate::error::ScenarioError::Invalid {
             field: format!("sample {index}"),
             value: String::new(),
             reason: other.to_string(),

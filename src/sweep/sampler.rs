@@ -7,8 +7,8 @@
 //! for the same replicate (common random numbers: the controllers of a `controller.kind` grid fly
 //! the same perturbed plants, and their differences are not sampling noise).
 
-use crate::control::probing::SplitMix64;
 use crate::math::DetMath;
+use crate::math::SplitMix64;
 use crate::scenario::Scenario;
 use crate::settings::{self, Value};
 
@@ -215,7 +215,7 @@ impl<'a> Sampler<'a> {
                     other => Err(super::spec::at_parameter(
                         &p.path,
                         &other.to_string(),
-                        crate::scenario::ScenarioError::Invalid {
+                        crate::error::ScenarioError::Invalid {
                             field: p.path.clone(),
                             value: other.to_string(),
                             reason: "a scale factor needs a number to scale".into(),

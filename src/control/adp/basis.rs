@@ -312,3 +312,29 @@ pub fn weights_of_quadratic_form<const N: usize>(
     }
     w
 }
+/// Largest deviation of the 21 quadratic attitude weights from the Riccati ones, relative to the
+/// Riccati weight where it is non-zero and to the geometric mean of the two squares' weights
+/// (the scale of a cross term) where the Riccati weight is zero.
+pub fn quadratic_deviation(w: &[f64], riccati: &[f64; 33]) -> f64 {
+    let square_weight = |i: u8| {
+        ATTITUDE_BASIS
+            .iter()
+            .zip(riccati)
+            .find(|(m, _)| m.a == 2 && m.b == 0 && m.i == i)
+            .map_or(f64::NAN, |(_, r)| *r)
+    };
+    ATTITUDE_BASIS
+        .iter()
+        .zip(riccati)
+        .zip(w)
+        .filter(|((m, _), _)| m.a + m.b == 2)
+        .map(|((m, r), w)| {
+            let scale = if *r != 0.0 {
+                r.abs()
+            } else {
+                (square_weight(m.i) * square_weight(m.j)).abs().sqrt()
+            };
+            (w - r).abs() / scale
+        })
+        .fold(0.0, f64::max)
+}

@@ -12,14 +12,18 @@ use std::collections::BTreeMap;
 
 use serde::{Deserialize, Serialize};
 
-use super::controls::{MAX_FRAME_DT, MAX_SPEED_BUDGET_S, RunControls, STEP_BUDGET_S, TimeWindow};
-use super::ghost::{GhostKind, GhostRun};
-use super::layout::PlotGroups;
+pub mod comparison;
+pub mod plot_groups;
+pub mod run_controls;
+
 use super::theme::Theme;
 use crate::render::{OrbitCamera, SceneFrame};
 use crate::scenario::{DEFAULT_SCENARIO, Scenario, ScenarioError};
 use crate::sim::{SimError, Simulation};
 use crate::telemetry::Recording;
+use comparison::{GhostKind, GhostRun};
+use plot_groups::PlotGroups;
+use run_controls::{MAX_FRAME_DT, MAX_SPEED_BUDGET_S, RunControls, STEP_BUDGET_S, TimeWindow};
 
 /// The presets offered one click away (built-in scenario name, button text).
 pub const PRESETS: [(&str, &str); 4] = [
@@ -504,11 +508,7 @@ impl AppState {
 
     /// The learning phase, in words.
     pub fn learning_phase(&self) -> &'static str {
-        let any_learns =
-            self.scenario.controller.adp().is_some_and(|c| {
-                c.learning && (c.position_critic.learn || c.attitude_critic.learn)
-            });
-        if !any_learns {
+        if !self.scenario.controller.learns() {
             "tracking (weights frozen)"
         } else if self.sim.latest().probing_on() {
             "learning, probing on"

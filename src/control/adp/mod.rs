@@ -8,22 +8,28 @@ use std::cell::Cell;
 use nalgebra::{Vector3, Vector4};
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
-use super::attitude::{
-    RollExtraction, desired_body_rates, resolve_attitude, steady_state_force, steady_state_torque,
-};
-use super::basis::{
+pub mod basis;
+pub mod critic;
+pub mod probing;
+
+use basis::{
     ATTITUDE_BASIS, AttitudeBasis, Gradients, POSITION_BASIS, PositionBasis,
     weights_of_quadratic_form,
 };
+use critic::{CriticNumbers, CriticSettings, feedback_with_gradients, regressor_scales};
+use probing::{ProbingConfig, ProbingSignal};
+
+use super::attitude::{
+    RollExtraction, desired_body_rates, resolve_attitude, steady_state_force, steady_state_torque,
+};
 use super::command_filter::{CommandFilter, CommandFilterConfig};
-use super::critic::{CriticNumbers, CriticSettings, feedback_with_gradients, regressor_scales};
 use super::observer::{DisturbanceEstimates, DisturbanceObservers, ObserverConfig};
-use super::probing::{ProbingConfig, ProbingSignal};
 use super::riccati::error_riccati;
 use super::{
     Actuation, BuildContext, ControlInput, ControlOutput, Controller, ControllerKind,
-    ControllerState,
+    ControllerState, CriticTargets, CriticWeights,
 };
+use crate::error::ScenarioError;
 use crate::math::Real;
 use crate::math::lanes::{F64x4, LANES};
 use crate::model::{
@@ -31,7 +37,6 @@ use crate::model::{
     drag_acceleration, gyroscopic_acceleration, pwm_from_wrench,
 };
 use crate::reference::ReferenceSample;
-use crate::scenario::ScenarioError;
 use crate::settings::{Describe, Range, Setting, Visitor};
 use crate::telemetry::{ATTITUDE_BASIS_LEN, Channels, POSITION_BASIS_LEN};
 
@@ -87,6 +92,16 @@ impl Serialize for WeightInit {
 
 impl<'de> Deserialize<'de> for WeightInit {
     fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        // The table form names the form (`{ kind = "uniform", value = 3 }`): what the settings
+        // description's paths (`initial_weights.kind`, `.value`, ...) write.
+        #[derive(Deserialize)]
+        #[serde(deny_unknown_fields)]
+        struct Tagged {
+            kind: String,
+            riccati_times: Option<f64>,
+            value: Option<f64>,
+            values: Option<Vec<f64>>,
+        }
         #[derive(Deserialize)]
         #[serde(untagged)]
         enum Raw {
@@ -94,13 +109,36 @@ impl<'de> Deserialize<'de> for WeightInit {
             Num(f64),
             Int(i64),
             List(Vec<f64>),
+            Tagged(Tagged),
             Scaled { riccati_times: f64 },
         }
+        let missing = |kind: &str, key: &str| {
+            serde::de::Error::custom(format!("initial weights of kind \"{kind}\" need `{key}`"))
+        };
         match Raw::deserialize(d).map_err(|_| {
             serde::de::Error::custom(
-                "expected \"riccati\", { riccati_times = factor }, a number (every weight) or a list of weights",
+                "expected \"riccati\", { riccati_times = factor }, a number (every weight), a list of weights or { kind = ..., ... }",
             )
         })? {
+            Raw::Tagged(t) => match t.kind.as_str() {
+                "riccati" => Ok(WeightInit::Riccati),
+                "riccati_times" => t
+                    .riccati_times
+                    .map(WeightInit::RiccatiTimes)
+                    .ok_or_else(|| missing("riccati_times", "riccati_times")),
+                "uniform" => t
+                    .value
+                    .map(WeightInit::Uniform)
+                    .ok_or_else(|| missing("uniform", "value")),
+                "values" => t
+                    .values
+                    .map(WeightInit::Values)
+                    .ok_or_else(|| missing("values", "values")),
+                other => Err(serde::de::Error::custom(format!(
+                    "unknown initial weights kind \"{other}\": allowed are {}",
+                    WeightInit::FORMS.join(", ")
+                ))),
+            },
             Raw::Str(s) if s == "riccati" => Ok(WeightInit::Riccati),
             Raw::Str(s) => Err(serde::de::Error::custom(format!(
                 "unknown weight initialisation \"{s}\": expected \"riccati\", a number or a list"
@@ -109,6 +147,61 @@ impl<'de> Deserialize<'de> for WeightInit {
             Raw::Int(v) => Ok(WeightInit::Uniform(v as f64)),
             Raw::List(v) => Ok(WeightInit::Values(v)),
             Raw::Scaled { riccati_times } => Ok(WeightInit::RiccatiTimes(riccati_times)),
+        }
+    }
+}
+
+impl WeightInit {
+    /// The forms, by the names the description's `kind` choice gives them.
+    pub const FORMS: &'static [&'static str] = &["riccati", "riccati_times", "uniform", "values"];
+
+    fn form(&self) -> &'static str {
+        match self {
+            WeightInit::Riccati => "riccati",
+            WeightInit::RiccatiTimes(_) => "riccati_times",
+            WeightInit::Uniform(_) => "uniform",
+            WeightInit::Values(_) => "values",
+        }
+    }
+
+    /// Walks the initial weights of a critic with `n` basis terms: the form (`kind`), then that
+    /// form's number or numbers. A change of form starts from that form's neutral value.
+    fn describe_with(&mut self, v: &mut dyn Visitor, n: usize) {
+        const KIND: Setting = Setting::new(
+            "kind",
+            "form",
+            "riccati (the linearised optimum), riccati_times (that times a factor), uniform (one number for every weight) or values (a list)",
+        )
+        .reset();
+        const RICCATI_TIMES: Setting = Setting::new(
+            "riccati_times",
+            "× Riccati",
+            "factor on the Riccati weights: a start a known distance from the linearised optimum",
+        )
+        .range(Range::symmetric(1e3))
+        .reset();
+        const VALUE: Setting = Setting::new("value", "every weight", "the value of every weight")
+            .range(Range::symmetric(1e6))
+            .reset();
+        const VALUES: Setting = Setting::new("values", "weights", "one weight per basis term")
+            .range(Range::symmetric(1e6))
+            .reset();
+        if let Some(form) = v.choice(&KIND, self.form(), Self::FORMS) {
+            *self = match form {
+                "riccati_times" => WeightInit::RiccatiTimes(1.0),
+                "uniform" => WeightInit::Uniform(1.0),
+                "values" => WeightInit::Values(vec![0.0; n]),
+                _ => WeightInit::Riccati,
+            };
+        }
+        match self {
+            WeightInit::Riccati => {}
+            WeightInit::RiccatiTimes(k) => v.number(&RICCATI_TIMES, k),
+            WeightInit::Uniform(w) => v.number(&VALUE, w),
+            WeightInit::Values(w) => {
+                v.count(&VALUES, w.len(), n);
+                v.numbers(&VALUES, w);
+            }
         }
     }
 }
@@ -232,13 +325,6 @@ impl CriticConfig {
             "learning rate of the stabilising term, active while Pi = 1 (eqs. 76, 90)",
         )
         .range(Range::closed(0.0, 1e4));
-        const INITIAL_WEIGHTS: Setting = Setting::new(
-            "initial_weights",
-            "initial weights",
-            "\"riccati\" (the linearised optimum), one number for every weight, or a list",
-        )
-        .range(Range::symmetric(1e6))
-        .reset();
         const LEARN: Setting =
             Setting::new("learn", "learns", "false freezes this critic's weights");
         const WEIGHT_FLOOR: Setting = Setting::new(
@@ -257,7 +343,9 @@ impl CriticConfig {
         v.numbers(&R, &mut self.r);
         v.number(&ALPHA_1, &mut self.alpha_1);
         v.number(&ALPHA_2, &mut self.alpha_2);
-        v.weight_init(&INITIAL_WEIGHTS, &mut self.initial_weights, n);
+        v.section("initial_weights", "Initial weights", &mut |v| {
+            self.initial_weights.describe_with(v, n)
+        });
         v.flag(&LEARN, &mut self.learn);
         v.optional_number(&WEIGHT_FLOOR, &mut self.weight_floor, 0.1);
         let mut e_ref = self.error_reference.map(|d| d.to_vec());
@@ -333,22 +421,47 @@ impl ControllerKind for AdpConfig {
     fn observers_mut(&mut self) -> Option<&mut ObserverConfig> {
         Some(&mut self.observers)
     }
-}
-
-/// Learned weights of both critics, as `quadsim learn` writes them.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct CriticWeights {
-    /// W_c1 (9 entries).
-    pub w_c1: Vec<f64>,
-    /// W_c2 (33 entries).
-    pub w_c2: Vec<f64>,
-    /// Simulated time the weights were learned over, s.
-    #[serde(default)]
-    pub learned_for: f64,
-    /// Name of the scenario that learned them.
-    #[serde(default)]
-    pub scenario: String,
+    fn learns(&self) -> bool {
+        self.learning && (self.position_critic.learn || self.attitude_critic.learn)
+    }
+    fn critic_targets(&self, vehicle: &Vehicle) -> Option<CriticTargets> {
+        Some(CriticTargets {
+            w_c1: position_riccati_weights(vehicle, &self.position_critic),
+            w_c2: attitude_riccati_weights(vehicle, &self.attitude_critic),
+        })
+    }
+    fn probing_seed_mut(&mut self) -> Option<&mut Option<u64>> {
+        Some(&mut self.probing.seed)
+    }
+    fn weights_file_mut(&mut self) -> Option<&mut Option<String>> {
+        Some(&mut self.weights_file)
+    }
+    fn weights_file(&self) -> Option<&str> {
+        self.weights_file.as_deref()
+    }
+    fn weights_file_setting(&self) -> Option<&'static Setting> {
+        Some(&Self::WEIGHTS_FILE)
+    }
+    fn set_initial_weights(&mut self, weights: CriticWeights) -> bool {
+        self.position_critic.initial_weights = WeightInit::Values(weights.w_c1);
+        self.attitude_critic.initial_weights = WeightInit::Values(weights.w_c2);
+        self.weights_file = None;
+        true
+    }
+    fn scale_cost(&mut self, q: f64, r: f64) -> bool {
+        for c in [&mut self.position_critic, &mut self.attitude_critic] {
+            c.q.iter_mut().for_each(|x| *x *= q);
+            c.r.iter_mut().for_each(|x| *x *= r);
+        }
+        true
+    }
+    fn scale_learning_rates(&mut self, k: f64) -> bool {
+        for c in [&mut self.position_critic, &mut self.attitude_critic] {
+            c.alpha_1 *= k;
+            c.alpha_2 *= k;
+        }
+        true
+    }
 }
 
 /// The Riccati-optimal W_c1 for the position critic's Q_1, R_1 on this vehicle (the exact optimum:

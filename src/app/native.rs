@@ -493,6 +493,19 @@ fn finish(args: &GuiArgs, outcome: &Outcome) -> Result<(), GuiError> {
     }
 }
 
+/// That the folder `--out` writes into exists (checked before the adapter is looked for, so a
+/// typo is reported as one, not after rendering).
+fn check_out_folder(out: &std::path::Path) -> Result<(), GuiError> {
+    match out.parent() {
+        Some(dir) if !dir.as_os_str().is_empty() && !dir.is_dir() => Err(GuiError::input(format!(
+            "--out {}: the folder {} does not exist",
+            out.display(),
+            dir.display()
+        ))),
+        _ => Ok(()),
+    }
+}
+
 /// `quadsim screenshot`: runs the scenario to `--at` and renders the layout offscreen to a PNG.
 pub fn screenshot(args: &ScreenshotArgs) -> Result<(), GuiError> {
     let scenario = load(args.scenario.as_deref())?;
@@ -507,6 +520,7 @@ pub fn screenshot(args: &ScreenshotArgs) -> Result<(), GuiError> {
             "--window {w}: need a positive number of seconds"
         )));
     }
+    check_out_folder(&args.out)?;
     let gpu = GpuContext::new().map_err(|e| no_adapter_message(&e))?;
     let state = UiState {
         window: match args.window {
@@ -567,9 +581,13 @@ pub fn video(
         speed: args.speed,
         orbit_deg_per_s: args.orbit,
     };
-    // Arguments first: a wrong one is reported before the adapter is looked for.
-    spec.validate()
+    // Every argument, the scenario's horizon and the encoder first: a wrong one is reported
+    // before the adapter is looked for (a user without a driver who asks for a .gif hears that
+    // GIF is not a format, not that Vulkan is missing).
+    spec.check_ready()
+        .and_then(|_| spec.check_horizon(0.0, scenario.run.duration))
         .map_err(|e| GuiError::input(e.to_string()))?;
+    check_out_folder(&args.out)?;
     let gpu = GpuContext::new().map_err(|e| no_adapter_message(&e))?;
     let mut settings = UiState {
         theme: args.theme.into(),

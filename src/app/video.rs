@@ -166,6 +166,18 @@ impl VideoSpec {
         }
         Ok(format)
     }
+
+    /// That the clip, started at `t0`, ends within the scenario's horizon `horizon` (s).
+    pub fn check_horizon(&self, t0: f64, horizon: f64) -> Result<(), VideoError> {
+        if t0 + self.duration > horizon + 1e-9 {
+            return Err(VideoError::Input(format!(
+                "--duration {}: runs past the scenario's horizon run.duration = {horizon} s (from \
+                 t = {t0:.2} s)",
+                self.duration
+            )));
+        }
+        Ok(())
+    }
 }
 
 /// What was written.
@@ -202,15 +214,8 @@ pub fn render_video(
     mut progress: impl FnMut(usize, usize) -> bool,
 ) -> Result<VideoSummary, VideoError> {
     let format = spec.check_ready()?;
-    let horizon = app.state.scenario.run.duration;
     let t0 = app.state.time();
-    if t0 + spec.duration > horizon + 1e-9 {
-        return Err(VideoError::Input(format!(
-            "--duration {}: runs past the scenario's horizon run.duration = {horizon} s (from t = \
-             {t0:.2} s)",
-            spec.duration
-        )));
-    }
+    spec.check_horizon(t0, app.state.scenario.run.duration)?;
     let mut frames = Frames::new(gpu, app, spec, t0);
     let total = frames.total;
     let io_err = |e: std::io::Error| VideoError::Io {

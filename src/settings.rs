@@ -224,6 +224,10 @@ pub trait Visitor {
     /// The length of the list setting `s` (`found` entries) where another setting fixes how many
     /// it must have (`expected`: one weight per basis term, say). Only validation looks at it.
     fn count(&mut self, _s: &Setting, _found: usize, _expected: usize) {}
+    /// A condition that relates several settings and has its own reason (waypoints that make no
+    /// path, say): `field` relative to the current section, the value and what is allowed. Only
+    /// validation looks at it.
+    fn invalid(&mut self, _field: &str, _value: &str, _reason: &str) {}
 }
 
 /// A number as a message shows it: as written (`0.25`, `1000`), or in scientific notation when
@@ -338,6 +342,9 @@ impl Visitor for Validator {
             }
             self.fail(field, value, range.reason());
         }
+    }
+    fn invalid(&mut self, field: &str, value: &str, reason: &str) {
+        self.fail(join(&self.path, field), value, reason.to_string());
     }
     fn count(&mut self, s: &Setting, found: usize, expected: usize) {
         if found != expected {

@@ -136,6 +136,7 @@ crate::registry::kinds! {
     "hover" => Hover(hover::Hover),
     "circle" => Circle(circle::Circle),
     "lissajous" => Lissajous(lissajous::Lissajous),
+    "waypoints" => Waypoints(waypoints::Waypoints),
 }
 
 impl Default for ReferenceSpec {

@@ -133,6 +133,10 @@ pub struct CommonArgs {
     /// No progress bar and no summary.
     #[arg(long, short)]
     pub quiet: bool,
+    /// Fly a reference the vehicle cannot follow (more thrust, tilt or body rate than it has),
+    /// with a warning, instead of refusing it.
+    #[arg(long)]
+    pub allow_infeasible: bool,
 }
 
 /// `quadsim run`.
@@ -428,6 +432,18 @@ fn load(common: &CommonArgs, default: &str) -> Result<Scenario, CliError> {
         s.run.steady_window_start = s.run.steady_window_start.map(|w| w.min(0.5 * d));
         s.run.estimation_window_start = s.run.estimation_window_start.map(|w| w.min(0.1 * d));
         s.validate()?;
+    }
+    if let Err(e) = quadsim::sim::feasibility::check_reference(&s) {
+        if !common.allow_infeasible {
+            return Err(CliError::input(format!(
+                "{}: {e}; --allow-infeasible flies it anyway",
+                s.name
+            )));
+        }
+        eprintln!(
+            "quadsim: warning: {}: {e} (flown anyway: --allow-infeasible)",
+            s.name
+        );
     }
     Ok(s)
 }

@@ -276,3 +276,84 @@ fn the_paper_controller_flies_a_waypoint_path() {
         .sqrt();
     assert!(rms < 0.1, "steady RMS error {rms} m");
 }
+
+/// The peak acceleration of a rest-to-rest minimum-snap segment of length `d` over `t` seconds:
+/// the polynomial is `d (35 s^4 - 84 s^5 + 70 s^6 - 20 s^7)`, whose second derivative peaks at
+/// `s = (5 - sqrt 5) / 10` with `84 sqrt 5 / 25 d / t^2` (about 7.51 d / t^2).
+fn min_snap_peak_acceleration(d: f64, t: f64) -> f64 {
+    84.0 * 5f64.sqrt() / 25.0 * d / (t * t)
+}
+
+#[test]
+fn a_path_flown_too_fast_is_refused_with_its_time_and_limit_and_the_built_ins_pass() {
+    use quadsim::sim::feasibility::{Quantity, check_reference};
+    for name in Scenario::builtin_names() {
+        let s = Scenario::builtin(name).expect("built-in");
+        assert_eq!(check_reference(&s), Ok(()), "{name}");
+    }
+    // 4 m in 1 s on the paper's vehicle: the peak acceleration is about 30 m/s², which with
+    // gravity needs 1.79 kg x |a + g| of thrust, above its 4 k_t = 48 N.
+    let text = "name = \"too fast\"\n[run]\nduration = 2.0\n[reference]\nkind = \"waypoints\"\n\
+                points = [[0, 0, 1], [4, 0, 1]]\ntimes = [0, 1]\n";
+    let s = Scenario::from_toml_str(text, "test").expect("valid");
+    let e = check_reference(&s).expect_err("too fast");
+    assert_eq!(e.quantity, Quantity::Thrust);
+    let a = min_snap_peak_acceleration(4.0, 1.0);
+    let needed = 1.79 * (a * a + 9.81f64.powi(2)).sqrt();
+    // The worst instant, found on the check's 10 ms grid: the acceleration's first peak at
+    // s = (5 - sqrt 5) / 10 (drag adds a few hundredths of a newton).
+    assert!(
+        (e.needed - needed).abs() < 0.01 * needed,
+        "{e:?} vs {needed}"
+    );
+    assert!((e.t - (5.0 - 5f64.sqrt()) / 10.0).abs() <= 0.02, "{e:?}");
+    assert_eq!(e.limit, 48.0);
+    let message = e.to_string();
+    assert!(
+        message.contains("maximum thrust") && message.contains("t = "),
+        "{message}"
+    );
+    // Slowed down to 4 s it is flown.
+    let slow = text.replace("times = [0, 1]", "times = [0, 4]");
+    let s = Scenario::from_toml_str(&slow, "test").expect("valid");
+    assert_eq!(check_reference(&s), Ok(()));
+}
+
+#[test]
+fn the_cli_refuses_an_infeasible_path_unless_allowed() {
+    let dir = std::env::temp_dir().join(format!("quadsim-infeasible-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let path = dir.join("too-fast.toml");
+    std::fs::write(
+        &path,
+        "name = \"too fast\"\n[run]\nduration = 2.0\n[reference]\nkind = \"waypoints\"\n\
+         points = [[0, 0, 1], [4, 0, 1]]\ntimes = [0, 1]\n",
+    )
+    .expect("write");
+    let bin = env!("CARGO_BIN_EXE_quadsim");
+    let refused = std::process::Command::new(bin)
+        .args(["run", path.to_str().expect("utf-8"), "--quiet"])
+        .output()
+        .expect("runs");
+    assert_eq!(refused.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&refused.stderr);
+    assert!(
+        err.contains("maximum thrust") && err.contains("--allow-infeasible"),
+        "{err}"
+    );
+    let allowed = std::process::Command::new(bin)
+        .args([
+            "run",
+            path.to_str().expect("utf-8"),
+            "--quiet",
+            "--allow-infeasible",
+        ])
+        .output()
+        .expect("runs");
+    let err = String::from_utf8_lossy(&allowed.stderr);
+    assert!(
+        err.contains("warning") && err.contains("maximum thrust"),
+        "{err}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

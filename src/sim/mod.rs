@@ -6,6 +6,7 @@
 
 pub mod batch;
 pub mod exogenous;
+pub mod feasibility;
 pub mod metrics;
 pub mod seeds;
 

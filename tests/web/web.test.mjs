@@ -349,17 +349,22 @@ test('Files > Open sweep results shows an uploaded results folder and flies a sa
 test('the panes dock in the browser too: one maximises and Escape restores the layout', { timeout: LONG }, async () => {
   await withPage(`${server.url}?webgl`, async (page) => {
     await page.setViewportSize({ width: 1280, height: 800 });
-    const s = await waitForState(page, (s) => s.frame > 2 && s.layout.maximize_buttons.Weights);
+    // The metrics pane is always shown. The plot groups are tabs of two panes, and which tab is
+    // open is remembered (the pages of these tests share one browser's storage, and an earlier
+    // test flew a run without critics, whose open tab is Disturbances): one of each pane's tabs.
+    const s = await waitForState(page, (s) => s.frame > 2 && s.layout.maximize_buttons.Metrics);
     const shown = Object.keys(s.layout.panes).sort();
-    for (const title of ['3D view', 'Tuning', 'Metrics', 'Weights']) {
+    for (const title of ['3D view', 'Tuning', 'Metrics']) {
       assert.ok(shown.includes(title), `${title} shown: ${shown}`);
     }
+    assert.ok(['Weights', 'Disturbances', 'Wind'].some((t) => shown.includes(t)), `an upper plot pane: ${shown}`);
+    assert.ok(['States', 'Errors', 'PWM / HJB'].some((t) => shown.includes(t)), `a lower plot pane: ${shown}`);
     assert.equal(s.layout.maximized, null);
-    await clickRect(page, s.layout.maximize_buttons.Weights);
-    const m = await waitForState(page, (s) => s.layout.maximized === 'Weights');
-    assert.deepEqual(Object.keys(m.layout.panes), ['Weights'], 'the maximised pane alone');
+    await clickRect(page, s.layout.maximize_buttons.Metrics);
+    const m = await waitForState(page, (s) => s.layout.maximized === 'Metrics');
+    assert.deepEqual(Object.keys(m.layout.panes), ['Metrics'], 'the maximised pane alone');
     const canvas = await page.locator('#quadsim_canvas').boundingBox();
-    assert.ok(m.layout.panes.Weights.w > 0.9 * canvas.width, `it fills the width: ${JSON.stringify(m.layout.panes.Weights)}`);
+    assert.ok(m.layout.panes.Metrics.w > 0.9 * canvas.width, `it fills the width: ${JSON.stringify(m.layout.panes.Metrics)}`);
     await page.keyboard.press('Escape');
     const back = await waitForState(page, (s) => s.layout.maximized === null);
     assert.deepEqual(Object.keys(back.layout.panes).sort(), shown, 'every pane back');

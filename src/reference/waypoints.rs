@@ -19,7 +19,7 @@
 
 use std::sync::RwLock;
 
-use nalgebra::{DMatrix, DVector};
+use nalgebra::{DMatrix, DVector, Vector3};
 use serde::{Deserialize, Serialize};
 
 use super::{Reference, ReferenceKind, ReferenceSample, YawProfile, describe_yaw};
@@ -323,8 +323,7 @@ impl Waypoints {
 
 /// Euclidean distance of two points.
 fn distance(a: &[f64; 3], b: &[f64; 3]) -> f64 {
-    let d = [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
-    (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt()
+    (Vector3::from(*a) - Vector3::from(*b)).norm()
 }
 
 /// `d^j/ds^j s^k` at `s`: `k! / (k - j)! s^(k - j)`, 0 for `j > k`.

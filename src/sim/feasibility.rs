@@ -14,7 +14,7 @@
 
 use nalgebra::Vector3;
 
-use crate::model::wind_force_world;
+use crate::model::{drag_acceleration, wind_force_world};
 use crate::reference::Reference;
 use crate::scenario::Scenario;
 
@@ -88,11 +88,7 @@ fn need_at(scenario: &Scenario, plant: &crate::model::Vehicle, t: f64) -> Need {
     let wind = scenario.wind.velocity_at(t);
     // The plant's aerodynamic force at the reference velocity: eq. 12's linear drag of the
     // ground velocity plus the air-relative correction.
-    let linear = Vector3::new(
-        -plant.drag[0] * r.velocity[0],
-        -plant.drag[1] * r.velocity[1],
-        -plant.drag[2] * r.velocity[2],
-    );
+    let linear = plant.mass * drag_acceleration(plant, &r.velocity);
     let aero = linear + wind_force_world(plant, &r.velocity, &wind);
     let gravity = Vector3::new(0.0, 0.0, plant.mass * plant.gravity);
     Need {

@@ -91,6 +91,9 @@ pub enum Command {
     /// Print every scenario setting (path, unit, allowed values, default, live or reset, help)
     /// as a Markdown table: the scenario-format table of docs/settings.md.
     Settings,
+    /// List the vehicle presets (`[vehicle] preset = ...`) with mass, inertia, arm,
+    /// thrust-to-weight, hover command and motor time constant, as a Markdown table.
+    Vehicles,
     /// Open the interactive app (the default with no subcommand).
     #[cfg(feature = "gui")]
     Gui(quadsim::app::native::GuiArgs),
@@ -308,6 +311,13 @@ pub fn dispatch(cli: Cli) -> Result<(), CliError> {
         Command::Scenarios { name } => scenarios(name.as_deref()),
         Command::Settings => {
             print!("{}", Scenario::settings_table());
+            Ok(())
+        }
+        Command::Vehicles => {
+            print!("{}", quadsim::model::VehiclePreset::table());
+            for p in quadsim::model::VehiclePreset::ALL {
+                println!("\n{}: {}", p.name(), p.source());
+            }
             Ok(())
         }
     }

@@ -14,6 +14,12 @@
 //! ```
 //! With z up and tau = r x F, eq. 11's signs put rotor 1 on -x_B, 3 on +x_B, 2 on +y_B, 4 on -y_B.
 //! tau_x = K_t l (u2 - u4), tau_y = K_t l (u1 - u3), tau_z = K_o (u1 - u2 + u3 - u4).
+//!
+//! Beyond the paper ([`Frame`], [`RotorCurve`]): the "x" frame turns the rotors by 45° (RotorPy's
+//! numbering: rotor 1 front-left at (+a, +a), 2 front-right (+a, -a), 3 rear-right (-a, -a),
+//! 4 rear-left (-a, +a), a = l/√2; the same spins, 1 and 3 clockwise), and the "quadratic" curve
+//! makes a rotor's speed affine in the command and its thrust and torque go as the speed squared.
+//! Presets of other vehicles are in [`VehiclePreset`].
 
 use crate::math::Real;
 use crate::math::lanes::{F64x4, LANES};
@@ -47,10 +53,19 @@ impl<T: Real> RigidBodyState<T> {
     }
 }
 
-/// Physical parameters of the vehicle (Table 1 of the paper by default).
+/// Physical parameters of the vehicle (Table 1 of the paper by default; a [`VehiclePreset`]
+/// gives another vehicle's, and any field written beside `preset` in a file overrides it).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
+#[serde(from = "VehicleFile", into = "VehicleFile")]
 pub struct Vehicle {
+    /// The preset the values started from (a label once fields are changed).
+    pub preset: VehiclePreset,
+    /// Where the rotors sit: the paper's "+" or an "x".
+    pub frame: Frame,
+    /// How a rotor's thrust and torque follow its command.
+    pub rotor_curve: RotorCurve,
+    /// Rotor speed [omega_min, omega_max] at commands 0 and 1, rad/s (the quadratic curve).
+    pub rotor_speed: [f64; 2],
     /// Mass m, kg.
     pub mass: f64,
     /// Gravity acceleration g_I, m/s².
@@ -72,12 +87,424 @@ pub struct Vehicle {
     pub drag_area: Option<f64>,
 }
 
+/// Where the four rotors sit (see the module's picture).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Frame {
+    /// The paper's "+": rotor 1 on -x_B, 2 on +y_B, 3 on +x_B, 4 on -y_B, each at l.
+    #[default]
+    Plus,
+    /// An "x": rotor 1 at (+a, +a), 2 at (+a, -a), 3 at (-a, -a), 4 at (-a, +a), a = l/√2.
+    X,
+}
+
+impl Frame {
+    /// The names a file uses.
+    pub const NAMES: [&'static str; 2] = ["plus", "x"];
+    /// This frame's name.
+    pub fn name(self) -> &'static str {
+        Self::NAMES[self as usize]
+    }
+    /// Rotor `i`'s (0-based) position in the body frame over the arm length: `[x, y]`.
+    pub fn rotor_position(self, i: usize) -> [f64; 2] {
+        let a = std::f64::consts::FRAC_1_SQRT_2;
+        match self {
+            Frame::Plus => [[-1.0, 0.0], [0.0, 1.0], [1.0, 0.0], [0.0, -1.0]][i],
+            Frame::X => [[a, a], [a, -a], [-a, -a], [-a, a]][i],
+        }
+    }
+    /// The sign of rotor `i`'s reaction torque about +z_B (+1: it spins clockwise seen from above).
+    pub fn spin(self, i: usize) -> f64 {
+        [1.0, -1.0, 1.0, -1.0][i]
+    }
+}
+
+/// How one rotor's thrust and torque follow its command u in [0, 1].
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum RotorCurve {
+    /// The paper's eq. 11: thrust K_t u, torque K_o u.
+    #[default]
+    Linear,
+    /// RotorPy's rotor: speed omega = omega_min + u (omega_max - omega_min), thrust k_eta omega²
+    /// and torque k_m omega², with k_eta = K_t / omega_max² and k_m = K_o / omega_max² (so that
+    /// K_t and K_o stay the thrust and torque at u = 1).
+    Quadratic,
+}
+
+impl RotorCurve {
+    /// The names a file uses.
+    pub const NAMES: [&'static str; 2] = ["linear", "quadratic"];
+    /// This curve's name.
+    pub fn name(self) -> &'static str {
+        Self::NAMES[self as usize]
+    }
+}
+
+/// The rotor arrangement and curve, as the mixer reads them: the same for every lane of a batch.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct RotorLayout {
+    /// Where the rotors sit.
+    pub frame: Frame,
+    /// How thrust follows the command.
+    pub curve: RotorCurve,
+    /// omega_min / omega_max (the quadratic curve).
+    pub speed_ratio_min: f64,
+}
+
+impl RotorLayout {
+    /// The paper's: "+" frame, linear curve.
+    pub fn is_paper(&self) -> bool {
+        self.frame == Frame::Plus && self.curve == RotorCurve::Linear
+    }
+
+    /// A rotor's thrust over K_t (and its torque over K_o) at command `u`: `u` on the linear
+    /// curve, `(r + u (1 - r))²` on the quadratic (r = omega_min / omega_max).
+    #[inline(always)]
+    pub fn thrust_fraction<T: Real>(&self, u: T) -> T {
+        match self.curve {
+            RotorCurve::Linear => u,
+            RotorCurve::Quadratic => {
+                let r = T::splat(self.speed_ratio_min);
+                let s = r + u * (T::one() - r);
+                s * s
+            }
+        }
+    }
+
+    /// The command that gives thrust fraction `f` (the inverse of
+    /// [`RotorLayout::thrust_fraction`]; a negative `f` asks for the slowest rotor).
+    #[inline(always)]
+    pub fn command_of_fraction<T: Real>(&self, f: T) -> T {
+        match self.curve {
+            RotorCurve::Linear => f,
+            RotorCurve::Quadratic => {
+                let r = T::splat(self.speed_ratio_min);
+                (f.max(T::zero()).sqrt() - r) / (T::one() - r)
+            }
+        }
+    }
+}
+
+/// A vehicle whose parameters are built in, from the identification paper or the simulator file
+/// cited at each (docs/vehicles.md writes the conversions out).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum VehiclePreset {
+    /// Table 1 of the paper: 1.79 kg, "+" frame, linear rotors, instantaneous motors.
+    #[default]
+    #[serde(rename = "paper")]
+    Paper,
+    /// Bitcraze Crazyflie 2.1 (RotorPy's `crazyflie_params.py`, after Förster 2015).
+    #[serde(rename = "crazyflie-2.1")]
+    Crazyflie21,
+    /// AscTec Hummingbird (RotorPy's `hummingbird_params.py`).
+    #[serde(rename = "hummingbird")]
+    Hummingbird,
+    /// PX4's SIH quad-X (the defaults of PX4's `simulator_sih` parameters, airframe 10040).
+    #[serde(rename = "px4-sih-quadx")]
+    Px4SihQuadx,
+}
+
+impl VehiclePreset {
+    /// The presets, in the order `quadsim vehicles` lists them.
+    pub const ALL: [VehiclePreset; 4] = [
+        VehiclePreset::Paper,
+        VehiclePreset::Crazyflie21,
+        VehiclePreset::Hummingbird,
+        VehiclePreset::Px4SihQuadx,
+    ];
+    /// The names a file uses.
+    pub const NAMES: [&'static str; 4] = ["paper", "crazyflie-2.1", "hummingbird", "px4-sih-quadx"];
+
+    /// This preset's name.
+    pub fn name(self) -> &'static str {
+        Self::NAMES[self as usize]
+    }
+
+    /// The preset of a name.
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::NAMES
+            .iter()
+            .position(|n| *n == name)
+            .map(|i| Self::ALL[i])
+    }
+
+    /// Where its values come from (one line).
+    pub fn source(self) -> &'static str {
+        match self {
+            VehiclePreset::Paper => "the paper, Table 1",
+            VehiclePreset::Crazyflie21 => {
+                "RotorPy rotorpy/vehicles/crazyflie_params.py (Förster 2015; Eschmann et al. 2024)"
+            }
+            VehiclePreset::Hummingbird => "RotorPy rotorpy/vehicles/hummingbird_params.py",
+            VehiclePreset::Px4SihQuadx => {
+                "PX4 src/modules/simulation/simulator_sih (sih_params defaults, airframe 10040)"
+            }
+        }
+    }
+
+    /// The vehicle. The rotor-speed presets (Crazyflie, Hummingbird) are written with their
+    /// source's constants: K_t = k_eta omega_max², K_o = k_m omega_max², the motor bandwidth
+    /// 1/tau_m, and the linear drag is the source's rotor drag (k_d in x, y; k_z in z, per
+    /// rotor and per rad/s of rotor speed) linearised at hover: 4 omega_hover diag(k_d, k_d, k_z).
+    pub fn vehicle(self) -> Vehicle {
+        match self {
+            VehiclePreset::Paper => Vehicle::default(),
+            VehiclePreset::Crazyflie21 => {
+                let (mass, gravity, k_eta, k_m, speed_max) = (0.03, 9.81, 2.3e-8, 7.8e-10, 2500.0);
+                let (k_d, k_z, tau_m) = (10.2506e-7, 7.553e-7, 0.072);
+                let hover_speed = (mass * gravity / (4.0 * k_eta)).sqrt();
+                Vehicle {
+                    preset: self,
+                    frame: Frame::X,
+                    rotor_curve: RotorCurve::Quadratic,
+                    rotor_speed: [0.0, speed_max],
+                    mass,
+                    gravity,
+                    arm_length: 0.043,
+                    k_t: k_eta * speed_max * speed_max,
+                    k_o: k_m * speed_max * speed_max,
+                    inertia: [1.43e-5, 1.43e-5, 2.89e-5],
+                    drag: [k_d, k_d, k_z].map(|k| 4.0 * hover_speed * k),
+                    motor_bandwidth: Some(1.0 / tau_m),
+                    drag_area: None,
+                }
+            }
+            VehiclePreset::Hummingbird => {
+                let (mass, gravity, k_eta, k_m, speed_max) = (0.5, 9.81, 5.57e-6, 1.36e-7, 1500.0);
+                let (k_d, k_z, tau_m) = (1.19e-4, 2.32e-4, 0.005);
+                let hover_speed = (mass * gravity / (4.0 * k_eta)).sqrt();
+                // The parasitic drag c_D = 0.5e-2 N/(m/s)² of the body's x axis as an isotropic
+                // drag area: ½ rho C_D A = c_D.
+                let c_d = 0.5e-2;
+                Vehicle {
+                    preset: self,
+                    frame: Frame::X,
+                    rotor_curve: RotorCurve::Quadratic,
+                    rotor_speed: [0.0, speed_max],
+                    mass,
+                    gravity,
+                    arm_length: 0.17,
+                    k_t: k_eta * speed_max * speed_max,
+                    k_o: k_m * speed_max * speed_max,
+                    inertia: [3.65e-3, 3.68e-3, 7.03e-3],
+                    drag: [k_d, k_d, k_z].map(|k| 4.0 * hover_speed * k),
+                    motor_bandwidth: Some(1.0 / tau_m),
+                    drag_area: Some(2.0 * c_d / AIR_DENSITY),
+                }
+            }
+            VehiclePreset::Px4SihQuadx => {
+                // SIH_L_ROLL = SIH_L_PITCH = 0.2 m is each rotor's lever about the roll and pitch
+                // axes, so the rotor sits 0.2 √2 m from the centre; SIH's thrust is linear in the
+                // lagged command (SIH_T_MAX u), its torque SIH_Q_MAX u; SIH_T_TAU = 0.05 s; linear
+                // drag SIH_KDV = 1 N/(m/s) on every axis; g = CONSTANTS_ONE_G.
+                let lever = 0.2;
+                Vehicle {
+                    preset: self,
+                    frame: Frame::X,
+                    rotor_curve: RotorCurve::Linear,
+                    rotor_speed: [0.0, 1000.0],
+                    mass: 1.0,
+                    gravity: 9.80665,
+                    arm_length: lever * std::f64::consts::SQRT_2,
+                    k_t: 5.0,
+                    k_o: 0.1,
+                    inertia: [0.025, 0.025, 0.030],
+                    drag: [1.0; 3],
+                    motor_bandwidth: Some(1.0 / 0.05),
+                    drag_area: None,
+                }
+            }
+        }
+    }
+}
+
+impl VehiclePreset {
+    /// The presets as a Markdown table (`quadsim vehicles`, docs/vehicles.md): mass, inertia,
+    /// arm, frame and curve, thrust-to-weight, hover command, motor time constant.
+    pub fn table() -> String {
+        let mut out = String::from(
+            "| preset | frame | rotor curve | mass (kg) | inertia diag (kg·m²) | arm l (m) | thrust/weight | hover command | motor time constant (s) |\n|---|---|---|---|---|---|---|---|---|\n",
+        );
+        for p in Self::ALL {
+            let v = p.vehicle();
+            let tau = v
+                .motor_bandwidth
+                .map_or("none (eq. 10)".to_string(), |b| format!("{:.3}", 1.0 / b));
+            out.push_str(&format!(
+                "| {} | {} | {} | {} | {:.3e}, {:.3e}, {:.3e} | {:.4} | {:.2} | {:.4} | {} |\n",
+                p.name(),
+                v.frame.name(),
+                v.rotor_curve.name(),
+                v.mass,
+                v.inertia[0],
+                v.inertia[1],
+                v.inertia[2],
+                v.arm_length,
+                v.thrust_to_weight(),
+                v.hover_pwm(),
+                tau,
+            ));
+        }
+        out
+    }
+}
+
+/// An optional number as a vehicle file writes it beside a preset: a number, or `"none"` to turn
+/// off what the preset has (a motor lag, a quadratic drag).
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum NumberOrNone {
+    Number(f64),
+    None,
+}
+
+impl Serialize for NumberOrNone {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match self {
+            NumberOrNone::Number(x) => s.serialize_f64(*x),
+            NumberOrNone::None => s.serialize_str("none"),
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for NumberOrNone {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl serde::de::Visitor<'_> for V {
+            type Value = NumberOrNone;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("a number, or \"none\" to turn off the preset's")
+            }
+            fn visit_f64<E: serde::de::Error>(self, x: f64) -> Result<Self::Value, E> {
+                Ok(NumberOrNone::Number(x))
+            }
+            fn visit_i64<E: serde::de::Error>(self, x: i64) -> Result<Self::Value, E> {
+                Ok(NumberOrNone::Number(x as f64))
+            }
+            fn visit_u64<E: serde::de::Error>(self, x: u64) -> Result<Self::Value, E> {
+                Ok(NumberOrNone::Number(x as f64))
+            }
+            fn visit_str<E: serde::de::Error>(self, w: &str) -> Result<Self::Value, E> {
+                if w == "none" {
+                    Ok(NumberOrNone::None)
+                } else {
+                    Err(E::invalid_value(serde::de::Unexpected::Str(w), &self))
+                }
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
+impl NumberOrNone {
+    fn value(self) -> Option<f64> {
+        match self {
+            NumberOrNone::Number(x) => Some(x),
+            NumberOrNone::None => None,
+        }
+    }
+    /// How `value` is written beside a preset whose value is `preset`.
+    fn written(value: Option<f64>, preset: Option<f64>) -> Option<Self> {
+        match (value, preset) {
+            (Some(x), _) => Some(NumberOrNone::Number(x)),
+            (None, Some(_)) => Some(NumberOrNone::None),
+            (None, None) => None,
+        }
+    }
+}
+
+/// A `[vehicle]` table as written: a preset (the paper's by default) and any field to override.
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct VehicleFile {
+    #[serde(skip_serializing_if = "Option::is_none")]
+    preset: Option<VehiclePreset>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    frame: Option<Frame>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    rotor_curve: Option<RotorCurve>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    rotor_speed: Option<[f64; 2]>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    mass: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    gravity: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    arm_length: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    k_t: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    k_o: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    inertia: Option<[f64; 3]>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    drag: Option<[f64; 3]>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    motor_bandwidth: Option<NumberOrNone>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    drag_area: Option<NumberOrNone>,
+}
+
+impl From<VehicleFile> for Vehicle {
+    fn from(f: VehicleFile) -> Self {
+        let mut v = f.preset.unwrap_or_default().vehicle();
+        v.frame = f.frame.unwrap_or(v.frame);
+        v.rotor_curve = f.rotor_curve.unwrap_or(v.rotor_curve);
+        v.rotor_speed = f.rotor_speed.unwrap_or(v.rotor_speed);
+        v.mass = f.mass.unwrap_or(v.mass);
+        v.gravity = f.gravity.unwrap_or(v.gravity);
+        v.arm_length = f.arm_length.unwrap_or(v.arm_length);
+        v.k_t = f.k_t.unwrap_or(v.k_t);
+        v.k_o = f.k_o.unwrap_or(v.k_o);
+        v.inertia = f.inertia.unwrap_or(v.inertia);
+        v.drag = f.drag.unwrap_or(v.drag);
+        if let Some(b) = f.motor_bandwidth {
+            v.motor_bandwidth = b.value();
+        }
+        if let Some(a) = f.drag_area {
+            v.drag_area = a.value();
+        }
+        v
+    }
+}
+
+impl From<Vehicle> for VehicleFile {
+    /// Every field written out (a file stays the same vehicle if a preset's values are ever
+    /// revised), the preset and the rotor model only where they are not the paper's.
+    fn from(v: Vehicle) -> Self {
+        let preset = v.preset.vehicle();
+        let paper = v.preset == VehiclePreset::Paper;
+        let quadratic = v.rotor_curve == RotorCurve::Quadratic;
+        VehicleFile {
+            preset: (!paper).then_some(v.preset),
+            frame: (v.frame != Frame::Plus || v.frame != preset.frame).then_some(v.frame),
+            rotor_curve: (quadratic || v.rotor_curve != preset.rotor_curve)
+                .then_some(v.rotor_curve),
+            rotor_speed: (quadratic || v.rotor_speed != preset.rotor_speed)
+                .then_some(v.rotor_speed),
+            mass: Some(v.mass),
+            gravity: Some(v.gravity),
+            arm_length: Some(v.arm_length),
+            k_t: Some(v.k_t),
+            k_o: Some(v.k_o),
+            inertia: Some(v.inertia),
+            drag: Some(v.drag),
+            motor_bandwidth: NumberOrNone::written(v.motor_bandwidth, preset.motor_bandwidth),
+            drag_area: NumberOrNone::written(v.drag_area, preset.drag_area),
+        }
+    }
+}
+
 /// Air density at sea level (ISA), kg/m³, for the quadratic drag.
 pub const AIR_DENSITY: f64 = 1.225;
 
 impl Default for Vehicle {
     fn default() -> Self {
         Self {
+            preset: VehiclePreset::Paper,
+            frame: Frame::Plus,
+            rotor_curve: RotorCurve::Linear,
+            rotor_speed: [0.0, 1000.0],
             mass: 1.79,
             gravity: 9.81,
             arm_length: 0.20,
@@ -93,6 +520,53 @@ impl Default for Vehicle {
 
 impl Describe for Vehicle {
     fn describe(&mut self, v: &mut dyn Visitor) {
+        const PRESET: Setting = Setting::new(
+            "preset",
+            "preset",
+            "the vehicle the values start from (docs/vehicles.md); choosing one sets every field below",
+        )
+        .reset();
+        if let Some(p) = v
+            .choice(&PRESET, self.preset.name(), &VehiclePreset::NAMES)
+            .and_then(VehiclePreset::from_name)
+        {
+            *self = p.vehicle();
+        }
+        const FRAME: Setting = Setting::new(
+            "frame",
+            "frame",
+            "rotor placement: plus (the paper's) or x (rotors at 45°)",
+        );
+        if let Some(name) = v.choice(&FRAME, self.frame.name(), &Frame::NAMES) {
+            self.frame = if name == "x" { Frame::X } else { Frame::Plus };
+        }
+        const ROTOR_CURVE: Setting = Setting::new(
+            "rotor_curve",
+            "rotor curve",
+            "thrust against command: linear (eq. 11) or quadratic (speed affine in the command, thrust and torque as speed²)",
+        );
+        if let Some(name) = v.choice(&ROTOR_CURVE, self.rotor_curve.name(), &RotorCurve::NAMES) {
+            self.rotor_curve = if name == "quadratic" {
+                RotorCurve::Quadratic
+            } else {
+                RotorCurve::Linear
+            };
+        }
+        const ROTOR_SPEED: Setting = Setting::new(
+            "rotor_speed",
+            "rotor speed range",
+            "[omega_min, omega_max] at commands 0 and 1 (quadratic curve; omega_min < omega_max)",
+        )
+        .unit("rad/s")
+        .range(Range::closed(0.0, 1e5));
+        v.numbers(&ROTOR_SPEED, &mut self.rotor_speed);
+        if self.rotor_speed[0] >= self.rotor_speed[1] {
+            v.invalid(
+                "rotor_speed",
+                &format!("{:?}", self.rotor_speed),
+                "omega_min must be below omega_max",
+            );
+        }
         const MASS: Setting = Setting::new("mass", "mass m", "vehicle mass (Table 1: 1.79)")
             .unit("kg")
             .range(Range::positive(1e3));
@@ -169,6 +643,8 @@ pub trait MassProperties<T: Real> {
     fn inertia(&self) -> [T; 3];
     /// diag(k), N·s/m.
     fn drag(&self) -> [T; 3];
+    /// The rotors' frame and curve.
+    fn rotors(&self) -> RotorLayout;
 }
 
 /// The accessors of [`MassProperties`] for a struct whose fields carry the same names.
@@ -207,6 +683,10 @@ macro_rules! mass_properties_of_fields {
 
 impl MassProperties<f64> for Vehicle {
     mass_properties_of_fields!(f64);
+    #[inline(always)]
+    fn rotors(&self) -> RotorLayout {
+        self.rotor_layout()
+    }
 }
 
 /// The numeric parameters of a [`Vehicle`] in another number type (one vehicle per lane).
@@ -226,10 +706,28 @@ pub struct VehicleCoeffs<T: Real> {
     pub inertia: [T; 3],
     /// diag(k), N·s/m.
     pub drag: [T; 3],
+    /// The rotors' frame and curve (one for all lanes).
+    pub rotors: RotorLayout,
+}
+
+impl VehicleCoeffs<f64> {
+    /// The numbers of one vehicle.
+    pub fn of(v: &Vehicle) -> Self {
+        Self {
+            mass: v.mass,
+            gravity: v.gravity,
+            arm_length: v.arm_length,
+            k_t: v.k_t,
+            k_o: v.k_o,
+            inertia: v.inertia,
+            drag: v.drag,
+            rotors: v.rotor_layout(),
+        }
+    }
 }
 
 impl VehicleCoeffs<F64x4> {
-    /// Lane `i` holds `vehicles[i]`.
+    /// Lane `i` holds `vehicles[i]` (all of one rotor layout: the first's is taken).
     pub fn lanes(vehicles: [&Vehicle; LANES]) -> Self {
         let lanes = |f: &dyn Fn(&Vehicle) -> f64| F64x4::from_fn(|i| f(vehicles[i]));
         Self {
@@ -240,42 +738,93 @@ impl VehicleCoeffs<F64x4> {
             k_o: lanes(&|v| v.k_o),
             inertia: std::array::from_fn(|k| lanes(&|v| v.inertia[k])),
             drag: std::array::from_fn(|k| lanes(&|v| v.drag[k])),
+            rotors: vehicles[0].rotor_layout(),
         }
     }
 }
 
 impl<T: Real> MassProperties<T> for VehicleCoeffs<T> {
     mass_properties_of_fields!(T);
+    #[inline(always)]
+    fn rotors(&self) -> RotorLayout {
+        self.rotors
+    }
 }
 
-/// Eq. 11: thrust and torques of the four PWM signals (no clamping).
+/// Eq. 11: thrust and torques of the four PWM signals (no clamping). On another frame or rotor
+/// curve ([`RotorLayout`]): each rotor's thrust K_t f(u_i) and torque K_o f(u_i) (f the curve's
+/// [`RotorLayout::thrust_fraction`]), summed as tau = r_i x F_i and the reaction torques.
 #[inline(always)]
 pub fn wrench_from_pwm<T: Real>(vehicle: &impl MassProperties<T>, pwm: &Vector4<T>) -> Wrench<T> {
+    let layout = vehicle.rotors();
+    if layout.is_paper() {
+        return wrench_of_fractions(vehicle, Frame::Plus, pwm);
+    }
+    let f = pwm.map(|u| layout.thrust_fraction(u));
+    wrench_of_fractions(vehicle, layout.frame, &f)
+}
+
+/// The wrench of the rotors' thrust fractions `f` (thrust K_t f_i, reaction torque K_o f_i).
+#[inline(always)]
+fn wrench_of_fractions<T: Real>(
+    vehicle: &impl MassProperties<T>,
+    frame: Frame,
+    f: &Vector4<T>,
+) -> Wrench<T> {
     let (kt, ko, l) = (vehicle.k_t(), vehicle.k_o(), vehicle.arm_length());
-    Wrench {
-        thrust: kt * (pwm[0] + pwm[1] + pwm[2] + pwm[3]),
-        torque: Vector3::new(
-            kt * l * (pwm[1] - pwm[3]),
-            kt * l * (pwm[0] - pwm[2]),
-            ko * (pwm[0] - pwm[1] + pwm[2] - pwm[3]),
-        ),
+    let thrust = kt * (f[0] + f[1] + f[2] + f[3]);
+    let yaw = ko * (f[0] - f[1] + f[2] - f[3]);
+    match frame {
+        Frame::Plus => Wrench {
+            thrust,
+            torque: Vector3::new(kt * l * (f[1] - f[3]), kt * l * (f[0] - f[2]), yaw),
+        },
+        Frame::X => {
+            // tau_x = sum y_i F_i, tau_y = -sum x_i F_i with the rotors at (±a, ±a).
+            let ka = kt * l * T::splat(std::f64::consts::FRAC_1_SQRT_2);
+            Wrench {
+                thrust,
+                torque: Vector3::new(
+                    ka * (f[0] - f[1] - f[2] + f[3]),
+                    ka * (-f[0] - f[1] + f[2] + f[3]),
+                    yaw,
+                ),
+            }
+        }
     }
 }
 
 /// Inverse of eq. 11: the four PWM signals that produce a thrust and torque (closed form of the
-/// inverse mixer matrix; no clamping).
+/// inverse mixer matrix; no clamping). On another frame or curve: the rotors' thrust fractions
+/// of the frame's mixer, each turned into the command of [`RotorLayout::command_of_fraction`].
 #[inline(always)]
 pub fn pwm_from_wrench<T: Real>(
     vehicle: &impl MassProperties<T>,
     wrench: &Wrench<T>,
 ) -> Vector4<T> {
     let (kt, ko, l) = (vehicle.k_t(), vehicle.k_o(), vehicle.arm_length());
+    let layout = vehicle.rotors();
     let (two, four) = (T::splat(2.0), T::splat(4.0));
     let t = wrench.thrust / (four * kt);
-    let x = wrench.torque[0] / (two * kt * l);
-    let y = wrench.torque[1] / (two * kt * l);
     let z = wrench.torque[2] / (four * ko);
-    Vector4::new(t + y + z, t + x - z, t - y + z, t - x - z)
+    let fractions = match layout.frame {
+        Frame::Plus => {
+            let x = wrench.torque[0] / (two * kt * l);
+            let y = wrench.torque[1] / (two * kt * l);
+            Vector4::new(t + y + z, t + x - z, t - y + z, t - x - z)
+        }
+        Frame::X => {
+            let ka = four * kt * l * T::splat(std::f64::consts::FRAC_1_SQRT_2);
+            let x = wrench.torque[0] / ka;
+            let y = wrench.torque[1] / ka;
+            Vector4::new(t + x - y + z, t - x - y - z, t - x + y + z, t + x + y - z)
+        }
+    };
+    if layout.curve == RotorCurve::Linear {
+        fractions
+    } else {
+        fractions.map(|f| layout.command_of_fraction(f))
+    }
 }
 
 impl Vehicle {
@@ -284,27 +833,38 @@ impl Vehicle {
         Matrix3::from_diagonal(&Vector3::from(self.inertia))
     }
 
-    /// The mixer matrix of eq. 11: `[T, tau_x, tau_y, tau_z] = mixer * [u1, u2, u3, u4]`.
+    /// The mixer matrix of eq. 11 (of the vehicle's frame): `[T, tau_x, tau_y, tau_z] = mixer *
+    /// [f1, f2, f3, f4]`, with f_i the rotors' thrust fractions (the PWM on the linear curve).
     pub fn mixer_matrix(&self) -> Matrix4<f64> {
         let (kt, ko, l) = (self.k_t, self.k_o, self.arm_length);
-        Matrix4::new(
-            kt,
-            kt,
-            kt,
-            kt,
-            0.0,
-            kt * l,
-            0.0,
-            -kt * l,
-            kt * l,
-            0.0,
-            -kt * l,
-            0.0,
-            ko,
-            -ko,
-            ko,
-            -ko,
-        )
+        Matrix4::from_fn(|row, i| {
+            let [x, y] = self.frame.rotor_position(i);
+            match row {
+                0 => kt,
+                1 => kt * l * y,
+                2 => -kt * l * x,
+                _ => ko * self.frame.spin(i),
+            }
+        })
+    }
+
+    /// The rotors' frame and curve.
+    pub fn rotor_layout(&self) -> RotorLayout {
+        RotorLayout {
+            frame: self.frame,
+            curve: self.rotor_curve,
+            speed_ratio_min: self.rotor_speed[0] / self.rotor_speed[1],
+        }
+    }
+
+    /// The thrust of all four rotors at full command, N.
+    pub fn max_thrust(&self) -> f64 {
+        4.0 * self.k_t
+    }
+
+    /// Thrust-to-weight ratio: 4 K_t / (m g).
+    pub fn thrust_to_weight(&self) -> f64 {
+        self.max_thrust() / (self.mass * self.gravity)
     }
 
     /// Eq. 11: thrust and torques of the four PWM signals (no clamping): [`wrench_from_pwm`].
@@ -317,9 +877,11 @@ impl Vehicle {
         pwm_from_wrench(self, wrench)
     }
 
-    /// The PWM at which the vehicle hovers: m g / (4 K_t).
+    /// The PWM at which the vehicle hovers: m g / (4 K_t) on the linear curve; on the quadratic,
+    /// the command whose speed omega = sqrt(m g / (4 k_eta)) gives a quarter of the weight.
     pub fn hover_pwm(&self) -> f64 {
-        self.mass * self.gravity / (4.0 * self.k_t)
+        self.rotor_layout()
+            .command_of_fraction(self.mass * self.gravity / (4.0 * self.k_t))
     }
 }
 

@@ -200,8 +200,10 @@ fn drawn_scenarios_both_finish_and_diverge() {
         }
     }
     eprintln!("{finished} finished, {diverged} diverged");
+    // A tenth at least: the draws include small vehicle presets (a 30 g Crazyflie) under
+    // disturbances drawn on the paper's scale, which many do not survive.
     assert!(
-        finished >= 20 && diverged >= 1,
+        finished >= 10 && diverged >= 1,
         "{finished} finished, {diverged} diverged"
     );
 }

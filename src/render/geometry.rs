@@ -57,10 +57,21 @@ pub fn world_from_body(euler: [f32; 3]) -> Mat3 {
     Mat3::from_rotation_z(psi) * Mat3::from_rotation_y(theta) * Mat3::from_rotation_x(phi)
 }
 
-/// Body-frame direction of rotor `i` (0-based): rotor 1 on -x, 2 on +y, 3 on +x, 4 on -y. This is
-/// the placement for which tau = r x F reproduces eq. 11 with z up: a thrust at +y rolls +x
-/// (tau_x = K_t l (u2 - u4)) and a thrust at -x pitches +y (tau_y = K_t l (u1 - u3)).
-pub fn rotor_direction_body(i: usize) -> Vec3 {
+/// Body-frame direction of rotor `i` (0-based) on the paper's "+" frame: rotor 1 on -x, 2 on +y,
+/// 3 on +x, 4 on -y. This is the placement for which tau = r x F reproduces eq. 11 with z up: a
+/// thrust at +y rolls +x (tau_x = K_t l (u2 - u4)) and a thrust at -x pitches +y (tau_y = K_t l
+/// (u1 - u3)). On an "x" frame (`x_frame`, `src/model.rs`'s `Frame::X`): rotor 1 front-left
+/// (+x, +y), 2 front-right, 3 rear-right, 4 rear-left, at 45°.
+pub fn rotor_direction_body(i: usize, x_frame: bool) -> Vec3 {
+    if x_frame {
+        let h = std::f32::consts::FRAC_1_SQRT_2;
+        return match i % 4 {
+            0 => Vec3::new(h, h, 0.0),
+            1 => Vec3::new(h, -h, 0.0),
+            2 => Vec3::new(-h, -h, 0.0),
+            _ => Vec3::new(-h, h, 0.0),
+        };
+    }
     match i % 4 {
         0 => Vec3::NEG_X,
         1 => Vec3::Y,
@@ -294,6 +305,7 @@ impl Layer {
         pose: &VehiclePose,
         scale: f32,
         arm_length: f32,
+        x_frame: bool,
         tint: Option<[f32; 4]>,
     ) {
         let r = world_from_body(pose.euler);
@@ -311,7 +323,7 @@ impl Layer {
         );
         // Arms.
         for i in 0..4 {
-            let d_body = rotor_direction_body(i);
+            let d_body = rotor_direction_body(i, x_frame);
             let d = r * d_body;
             let arm_axes = Mat3::from_cols(d, bz.cross(d), bz);
             let arm_color = if i == 0 {
@@ -505,8 +517,13 @@ pub fn build(frame: &SceneFrame, projector: Option<&Projector>) -> SceneGeometry
         g.opaque.sphere(Vec3::from(m.position), m.radius, m.color);
     }
     if let Some(v) = &frame.vehicle {
-        g.opaque
-            .vehicle(v, style.vehicle_scale, style.arm_length, None);
+        g.opaque.vehicle(
+            v,
+            style.vehicle_scale,
+            style.arm_length,
+            style.x_frame,
+            None,
+        );
         if let Some(f) = frame.disturbance_force {
             g.opaque.arrow(
                 Vec3::from(v.position),
@@ -538,6 +555,7 @@ pub fn build(frame: &SceneFrame, projector: Option<&Projector>) -> SceneGeometry
                 v,
                 style.vehicle_scale,
                 style.arm_length,
+                style.x_frame,
                 Some(style.ghost_color),
             );
         }
@@ -570,11 +588,11 @@ mod tests {
     #[test]
     fn rotor_layout_matches_eq_11() {
         // tau_x = K_t l (u2 - u4): rotor 2 on +y, rotor 4 on -y (a force up at +y rolls +x).
-        assert_eq!(rotor_direction_body(1), Vec3::Y);
-        assert_eq!(rotor_direction_body(3), Vec3::NEG_Y);
+        assert_eq!(rotor_direction_body(1, false), Vec3::Y);
+        assert_eq!(rotor_direction_body(3, false), Vec3::NEG_Y);
         // tau_y = K_t l (u1 - u3): with tau = r x F and z up, rotor 1 sits on -x, rotor 3 on +x.
         for i in 0..4 {
-            let torque = (rotor_direction_body(i) * 0.2).cross(Vec3::Z);
+            let torque = (rotor_direction_body(i, false) * 0.2).cross(Vec3::Z);
             let expected = match i {
                 0 => Vec3::new(0.0, 0.2, 0.0),
                 1 => Vec3::new(0.2, 0.0, 0.0),
@@ -589,6 +607,18 @@ mod tests {
         }
         assert!(rotor_spins_clockwise(0) && rotor_spins_clockwise(2));
         assert!(!rotor_spins_clockwise(1) && !rotor_spins_clockwise(3));
+        // Both frames are drawn where the model puts the rotors, with the model's spins.
+        for (frame, x) in [
+            (crate::model::Frame::Plus, false),
+            (crate::model::Frame::X, true),
+        ] {
+            for i in 0..4 {
+                let [px, py] = frame.rotor_position(i);
+                let d = rotor_direction_body(i, x);
+                assert!((d.x - px as f32).abs() < 1e-6 && (d.y - py as f32).abs() < 1e-6);
+                assert_eq!(rotor_spins_clockwise(i), frame.spin(i) > 0.0);
+            }
+        }
     }
 
     #[test]

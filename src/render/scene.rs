@@ -110,6 +110,8 @@ pub struct SceneStyle {
     pub vehicle_scale: f32,
     /// Arm length l of the vehicle, m (Table 1: 0.20 m).
     pub arm_length: f32,
+    /// Whether the rotors sit on an "x" (at 45°) rather than the paper's "+".
+    pub x_frame: bool,
     /// Width of the flown path, pixels.
     pub path_width_px: f32,
     /// Width of the reference path, pixels.
@@ -143,6 +145,7 @@ impl Default for SceneStyle {
         Self {
             vehicle_scale: 3.0,
             arm_length: 0.2,
+            x_frame: false,
             path_width_px: 3.0,
             reference_width_px: 2.0,
             reference_dash: 0.08,

@@ -50,14 +50,16 @@ pub enum LaneEnd {
 impl Simulation {
     /// The control law of this simulation when it can fly in a batch's lanes: sweep mode, the
     /// paper's controller frozen (no learning, no probing), exact sensors, no wind force (calm air,
-    /// linear drag), instantaneous motors, no zero-order hold, not failed.
+    /// linear drag), instantaneous motors, the paper's "+" frame and linear rotors (a batch's
+    /// lanes share one rotor layout), no zero-order hold, not failed.
     pub fn lane_law(&self) -> Option<&AdpLaw> {
         let simple = self.sweep
             && self.failure.is_none()
             && self.sensors.is_none()
             && self.wind.is_none()
             && self.hold_every.is_none()
-            && self.vehicle.motor_bandwidth.is_none();
+            && self.vehicle.motor_bandwidth.is_none()
+            && self.vehicle.rotor_layout().is_paper();
         let adp = self.controller.as_adp().filter(|a| a.is_frozen())?;
         (simple && self.controller.active_state_len() == ACTIVE).then(|| adp.law())
     }

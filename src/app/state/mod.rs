@@ -571,6 +571,7 @@ impl AppState {
         let index = self.controls.cursor_t.and_then(|t| rec.index_at(t));
         let mut frame = SceneFrame::from_recording(rec, index, &self.reference_path);
         frame.style = self.view.settings.theme.scene_style(frame.style);
+        frame.style.x_frame = self.scenario.vehicle.frame == crate::model::Frame::X;
         let shown = index.or(rec.len().checked_sub(1));
         if let Some(sample) = shown.and_then(|i| rec.samples.get(i))
             && let Some(wind) = super::wind_view::wind_at(&self.scenario, sample)

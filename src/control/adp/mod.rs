@@ -310,9 +310,9 @@ impl CriticConfig {
         const R: Setting = Setting::new(
             "r",
             "R diagonal",
-            "input weights of the cost (diagonal of R_i)",
+            "input weights of the cost (diagonal of R_i); a vehicle of mass m and inertia I flies the paper's loop with R scaled by (1.79 kg / m)² (position) and (I_paper / I)² (attitude)",
         )
-        .range(Range::positive(1e6));
+        .range(Range::positive(1e12));
         const ALPHA_1: Setting = Setting::new(
             "alpha_1",
             "α₁ (gradient rate)",
@@ -612,6 +612,7 @@ impl AdpLaw<F64x4> {
                 k_o: f(&|l| l.model.k_o),
                 inertia: a3(&|l| l.model.inertia),
                 drag: a3(&|l| l.model.drag),
+                rotors: first.model.rotors,
             },
             observers: first.observers.map(|_| DisturbanceObservers {
                 position: observer(&|o| o.position),
@@ -869,15 +870,7 @@ impl AdpController {
             damping: cfg.command_filter.damping,
         };
         let law = AdpLaw {
-            model: VehicleCoeffs {
-                mass: vehicle.mass,
-                gravity: vehicle.gravity,
-                arm_length: vehicle.arm_length,
-                k_t: vehicle.k_t,
-                k_o: vehicle.k_o,
-                inertia: vehicle.inertia,
-                drag: vehicle.drag,
-            },
+            model: VehicleCoeffs::of(vehicle),
             observers: cfg.observers.enabled.then_some(observers),
             position_critic: CriticNumbers {
                 input_gain: [inv_mass; 3],

@@ -483,6 +483,18 @@ pub const EMBEDDED_ASSETS: &[(&str, &str)] = &[
         include_str!("../assets/scenarios/noisy-sensors.toml"),
     ),
     (
+        "scenarios/crazyflie-waypoints.toml",
+        include_str!("../assets/scenarios/crazyflie-waypoints.toml"),
+    ),
+    (
+        "scenarios/hummingbird-waypoints.toml",
+        include_str!("../assets/scenarios/hummingbird-waypoints.toml"),
+    ),
+    (
+        "scenarios/px4-sih-waypoints.toml",
+        include_str!("../assets/scenarios/px4-sih-waypoints.toml"),
+    ),
+    (
         "weights/paper-learned.json",
         include_str!("../assets/weights/paper-learned.json"),
     ),

@@ -251,3 +251,35 @@ fn docs_vehicles_table_is_the_generated_one() {
         "regenerate the table of docs/vehicles.md with `quadsim vehicles`"
     );
 }
+
+/// The built-in scenario of each non-paper preset.
+const PRESET_SCENARIOS: [(&str, VehiclePreset); 3] = [
+    ("crazyflie-waypoints", VehiclePreset::Crazyflie21),
+    ("hummingbird-waypoints", VehiclePreset::Hummingbird),
+    ("px4-sih-waypoints", VehiclePreset::Px4SihQuadx),
+];
+
+#[test]
+fn each_preset_scenario_is_flown_by_the_papers_controller_and_the_baselines() {
+    for (name, preset) in PRESET_SCENARIOS {
+        let base = Scenario::builtin(name).expect("built-in");
+        assert_eq!(
+            base.vehicle,
+            preset.vehicle(),
+            "{name} flies the preset as it is"
+        );
+        // The path is 1-2 m across: a controller that tracks it stays well inside a quarter of
+        // a metre in the steady window (those that do not are listed in docs/paper.md §11.5).
+        for kind in ["adp", "se3", "lqr", "pd"] {
+            let mut s = base.clone();
+            if kind != "adp" {
+                s.controller = ControllerSpec::default_of(kind).expect("kind");
+            }
+            let mut sim = Simulation::new(&s).expect("builds");
+            sim.run_to_end(|_| {})
+                .unwrap_or_else(|e| panic!("{name} with {kind}: {e}"));
+            let rms = Vector3::from(sim.metrics().position_rms_steady).norm();
+            assert!(rms < 0.25, "{name} with {kind}: steady RMS {rms} m");
+        }
+    }
+}

@@ -235,3 +235,19 @@ def test_long_steps_let_other_python_threads_run():
         longest_gap = max(b - a for a, b in zip(inside, inside[1:]))
         # Holding the GIL, the call would leave one gap as long as itself.
         assert longest_gap < 0.5 * (t1 - t0), (longest_gap, t1 - t0)
+
+
+def test_a_crazyflie_flies_waypoints_through_scenario_paths():
+    s = quadsim.Scenario("crazyflie-waypoints")
+    assert s["vehicle.preset"] == "crazyflie-2.1"
+    assert s["vehicle.frame"] == "x" and s["vehicle.rotor_curve"] == "quadratic"
+    assert s["reference.kind"] == "waypoints"
+    # A 4 g payload the controller is not told about, and the SE(3) baseline at its defaults.
+    s["mismatch.mass"] = 34.0 / 30.0
+    s["controller.kind"] = "se3"
+    metrics, rec = quadsim.run(s)
+    steady = sum(x * x for x in metrics["position_rms_steady"]) ** 0.5
+    assert steady < 0.25, steady
+    # Choosing a preset by its path sets every vehicle field.
+    s["vehicle.preset"] = "hummingbird"
+    assert s["vehicle.mass"] == 0.5 and s["vehicle.arm_length"] == 0.17

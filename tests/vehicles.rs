@@ -270,16 +270,30 @@ fn each_preset_scenario_is_flown_by_the_papers_controller_and_the_baselines() {
         );
         // The path is 1-2 m across: a controller that tracks it stays well inside a quarter of
         // a metre in the steady window (those that do not are listed in docs/paper.md §11.5).
-        for kind in ["adp", "se3", "lqr", "pd"] {
+        // The baselines with and without the observers, whose paper gains scale to the vehicle.
+        for (kind, observers) in [
+            ("adp", true),
+            ("se3", false),
+            ("se3", true),
+            ("lqr", false),
+            ("lqr", true),
+            ("pd", false),
+            ("pd", true),
+        ] {
             let mut s = base.clone();
             if kind != "adp" {
                 s.controller = ControllerSpec::default_of(kind).expect("kind");
+                s.set("controller.observers.enabled", Value::Bool(observers))
+                    .expect("an observer switch");
             }
             let mut sim = Simulation::new(&s).expect("builds");
             sim.run_to_end(|_| {})
-                .unwrap_or_else(|e| panic!("{name} with {kind}: {e}"));
+                .unwrap_or_else(|e| panic!("{name} with {kind} (observers {observers}): {e}"));
             let rms = Vector3::from(sim.metrics().position_rms_steady).norm();
-            assert!(rms < 0.25, "{name} with {kind}: steady RMS {rms} m");
+            assert!(
+                rms < 0.25,
+                "{name} with {kind} (observers {observers}): steady RMS {rms} m"
+            );
         }
     }
 }

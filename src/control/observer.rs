@@ -27,6 +27,10 @@ pub struct ObserverConfig {
     pub position_gain: f64,
     /// Gain l of `l_2 = [0 | l I_3]` (5 in the paper).
     pub attitude_gain: f64,
+    /// Whether the gains are the paper's vehicle's, scaled to the controller's model of this one
+    /// (times m / 1.79 kg and I / I_paper per axis: Theorem 1's rates l / m and l / I stay the
+    /// paper's). On the paper's vehicle the factors are exactly 1.
+    pub scale_to_vehicle: bool,
 }
 
 impl Default for ObserverConfig {
@@ -35,6 +39,7 @@ impl Default for ObserverConfig {
             enabled: true,
             position_gain: 60.0,
             attitude_gain: 5.0,
+            scale_to_vehicle: true,
         }
     }
 }
@@ -59,6 +64,7 @@ impl ObserverConfig {
             enabled: bool,
             position_gain: Option<f64>,
             attitude_gain: Option<f64>,
+            scale_to_vehicle: Option<bool>,
         }
         let raw = Raw::deserialize(d)?;
         let paper = Self::default();
@@ -66,7 +72,31 @@ impl ObserverConfig {
             enabled: raw.enabled,
             position_gain: raw.position_gain.unwrap_or(paper.position_gain),
             attitude_gain: raw.attitude_gain.unwrap_or(paper.attitude_gain),
+            scale_to_vehicle: raw.scale_to_vehicle.unwrap_or(paper.scale_to_vehicle),
         })
+    }
+}
+
+impl ObserverConfig {
+    /// The gains on `vehicle` (the controller's model): `[l_1, l_2 x, l_2 y, l_2 z]`, scaled from
+    /// the paper's vehicle when [`ObserverConfig::scale_to_vehicle`] is on.
+    pub fn gains_for(&self, vehicle: &Vehicle) -> [f64; 4] {
+        if !self.scale_to_vehicle {
+            return [
+                self.position_gain,
+                self.attitude_gain,
+                self.attitude_gain,
+                self.attitude_gain,
+            ];
+        }
+        let paper = Vehicle::default();
+        let axis = |k: usize| self.attitude_gain * (vehicle.inertia[k] / paper.inertia[k]);
+        [
+            self.position_gain * (vehicle.mass / paper.mass),
+            axis(0),
+            axis(1),
+            axis(2),
+        ]
     }
 }
 
@@ -89,9 +119,15 @@ impl Describe for ObserverConfig {
             "observer gain of the attitude subsystem (5 in the paper)",
         )
         .range(Range::positive(1e4));
+        const SCALE_TO_VEHICLE: Setting = Setting::new(
+            "scale_to_vehicle",
+            "scale to vehicle",
+            "the gains are for the paper's 1.79 kg vehicle and scale by m / 1.79 kg and I / I_paper to this one (the paper's convergence rates); off: as written",
+        );
         v.flag(&ENABLED, &mut self.enabled);
         v.number(&POSITION_GAIN, &mut self.position_gain);
         v.number(&ATTITUDE_GAIN, &mut self.attitude_gain);
+        v.flag(&SCALE_TO_VEHICLE, &mut self.scale_to_vehicle);
     }
 }
 
@@ -161,13 +197,14 @@ impl DisturbanceObservers {
     /// (`l_1 = [0 | l I_3]`, `l_2` likewise).
     pub fn new(vehicle: &Vehicle, cfg: &ObserverConfig) -> Self {
         let inv_mass = 1.0 / vehicle.mass;
+        let [position_gain, ax, ay, az] = cfg.gains_for(vehicle);
         Self {
             position: DisturbanceObserver {
-                gain: Vector3::repeat(cfg.position_gain),
+                gain: Vector3::repeat(position_gain),
                 input_gain: Vector3::repeat(inv_mass),
             },
             attitude: DisturbanceObserver {
-                gain: Vector3::repeat(cfg.attitude_gain),
+                gain: Vector3::new(ax, ay, az),
                 input_gain: Vector3::new(
                     1.0 / vehicle.inertia[0],
                     1.0 / vehicle.inertia[1],
@@ -176,7 +213,6 @@ impl DisturbanceObservers {
             },
         }
     }
-
     /// `z_1'` (eq. 70) and `z_2'` (eq. 83) into `z_dot`, driven by what the rotors apply: the
     /// resultant force of the actual thrust (eq. 6) and the actual torque.
     #[inline]

@@ -137,6 +137,7 @@ crate::registry::kinds! {
     "circle" => Circle(circle::Circle),
     "lissajous" => Lissajous(lissajous::Lissajous),
     "waypoints" => Waypoints(waypoints::Waypoints),
+    "primitive" => Primitive(primitive::Primitive),
 }
 
 impl Default for ReferenceSpec {
@@ -154,6 +155,16 @@ impl ReferenceSpec {
     /// The yaw profile of any reference.
     pub fn yaw(&self) -> &YawProfile {
         self.kind().yaw()
+    }
+
+    /// The reference a run with scenario seed `seed` flies: a kind that draws from the seed
+    /// (random motion primitives) takes it.
+    pub fn seeded(&self, seed: u64) -> Self {
+        let mut r = self.clone();
+        if let ReferenceSpec::Primitive(p) = &mut r {
+            p.scenario_seed = seed;
+        }
+        r
     }
 }
 

@@ -83,8 +83,13 @@ struct Need {
     yaw_rate: f64,
 }
 
-fn need_at(scenario: &Scenario, plant: &crate::model::Vehicle, t: f64) -> Need {
-    let r = scenario.reference.sample(t);
+fn need_at(
+    scenario: &Scenario,
+    reference: &crate::reference::ReferenceSpec,
+    plant: &crate::model::Vehicle,
+    t: f64,
+) -> Need {
+    let r = reference.sample(t);
     let wind = scenario.wind.velocity_at(t);
     // The plant's aerodynamic force at the reference velocity: eq. 12's linear drag of the
     // ground velocity plus the air-relative correction.
@@ -124,9 +129,10 @@ pub fn check_reference(scenario: &Scenario) -> Result<(), Infeasible> {
         }
     };
     let mut previous: Option<Vector3<f64>> = None;
+    let reference = scenario.reference.seeded(scenario.seed);
     for k in 0..=n {
         let t = k as f64 * dt;
-        let need = need_at(scenario, &plant, t);
+        let need = need_at(scenario, &reference, &plant, t);
         let thrust = need.force.norm();
         note(Quantity::Thrust, t, thrust, max_thrust);
         let axis = need.force / thrust.max(f64::MIN_POSITIVE);

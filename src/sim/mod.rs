@@ -228,7 +228,7 @@ impl Simulation {
         let mut sim = Self {
             scenario: scenario.clone(),
             vehicle: scenario.plant(),
-            reference: scenario.reference.clone(),
+            reference: scenario.reference.seeded(scenario.seed),
             disturbance: scenario.disturbance.clone(),
             controller,
             plant,
@@ -472,7 +472,7 @@ impl Simulation {
         self.controller = controller;
         self.ctrl = ctrl;
         self.vehicle = scenario.plant();
-        self.reference = scenario.reference.clone();
+        self.reference = scenario.reference.seeded(scenario.seed);
         self.disturbance = scenario.disturbance.clone();
         if scenario.integrator.dt != self.dt {
             // Time goes on from now with the new step.

@@ -1061,16 +1061,18 @@ fn bench(args: &BenchArgs) -> Result<(), CliError> {
             "quadsim bench: this is a debug build; run `cargo run --release -- bench` for meaningful figures"
         );
     }
-    let cases = ["paper-tracking", "paper-learning"];
+    let cases = [
+        "paper-tracking",
+        "paper-learning",
+        "tracking-waypoints",
+        "tracking-primitive",
+    ];
     println!(
         "{:<18} {:>10} {:>12} {:>14} {:>10}",
         "case", "sim (s)", "wall (ms)", "sim s / wall s", "steps/s"
     );
     for name in cases {
-        let mut scenario = Scenario::builtin(name)?;
-        if name == "paper-tracking" {
-            scenario.run.record_rate = 100.0;
-        }
+        let scenario = bench_case(name)?;
         let mut best = f64::INFINITY;
         for _ in 0..args.repeat.max(1) {
             let start = Instant::now();
@@ -1093,6 +1095,35 @@ fn bench(args: &BenchArgs) -> Result<(), CliError> {
         bench_sweep(args)?;
     }
     Ok(())
+}
+
+/// A case of `quadsim bench`: a built-in scenario, or the tracking run (frozen learned weights,
+/// the paper's disturbances, 40 s) with its helix replaced by the default minimum-snap waypoint
+/// square flown over the whole horizon, or by the default random motion primitives, so that the
+/// three cost per simulated second can be compared.
+fn bench_case(name: &str) -> Result<Scenario, CliError> {
+    use quadsim::reference::ReferenceSpec;
+    let mut scenario = Scenario::builtin(match name {
+        "paper-learning" => "paper-learning",
+        _ => "paper-tracking",
+    })?;
+    scenario.run.record_rate = 100.0;
+    match name {
+        "tracking-waypoints" => {
+            let mut r = ReferenceSpec::default_of("waypoints").expect("a reference kind");
+            if let ReferenceSpec::Waypoints(w) = &mut r {
+                // About 4.5 m of path over the 40 s horizon.
+                w.speed = 0.12;
+            }
+            scenario.reference = r;
+        }
+        "tracking-primitive" => {
+            scenario.reference = ReferenceSpec::default_of("primitive").expect("a reference kind");
+        }
+        _ => {}
+    }
+    scenario.name = name.to_string();
+    Ok(scenario)
 }
 
 /// Samples per second of a sweep of the tracking run with one thread and with every core, and the

@@ -158,11 +158,17 @@ impl ReferenceSpec {
     }
 
     /// The reference a run with scenario seed `seed` flies: a kind that draws from the seed
-    /// (random motion primitives) takes it.
+    /// (random motion primitives) takes it, and a kind that solves for its path (waypoints,
+    /// primitives) solves it now, once: the copy's settings are not to change after.
     pub fn seeded(&self, seed: u64) -> Self {
         let mut r = self.clone();
-        if let ReferenceSpec::Primitive(p) = &mut r {
-            p.scenario_seed = seed;
+        match &mut r {
+            ReferenceSpec::Primitive(p) => {
+                p.scenario_seed = seed;
+                p.freeze();
+            }
+            ReferenceSpec::Waypoints(w) => w.freeze(),
+            _ => {}
         }
         r
     }

@@ -52,6 +52,10 @@ pub struct Primitive {
     /// The chain of the settings above (recomputed when they change).
     #[serde(skip)]
     chain: RwLock<Option<Chain>>,
+    /// Set on the copy a run flies ([`Primitive::freeze`]): sampling skips comparing the
+    /// settings with the chain's.
+    #[serde(skip)]
+    frozen: bool,
 }
 
 impl Default for Primitive {
@@ -72,6 +76,7 @@ impl Default for Primitive {
             },
             scenario_seed: 0,
             chain: RwLock::new(None),
+            frozen: false,
         }
     }
 }
@@ -89,6 +94,7 @@ impl Clone for Primitive {
             yaw: self.yaw,
             scenario_seed: self.scenario_seed,
             chain: RwLock::new(self.chain.read().ok().and_then(|c| c.clone())),
+            frozen: false,
         }
     }
 }
@@ -218,16 +224,23 @@ impl Primitive {
         }
     }
 
+    /// Draws the chain of the current settings (if not drawn yet) and marks this copy as one
+    /// whose settings stay as they are: a run's own copy (`ReferenceSpec::seeded`).
+    pub fn freeze(&mut self) {
+        self.frozen = false;
+        self.with_chain(|_| ());
+        self.frozen = true;
+    }
+
     /// Runs `f` on the chain of the current settings, drawing it first if they changed.
     fn with_chain<R>(&self, f: impl FnOnce(&Chain) -> R) -> R {
-        let inputs = self.inputs();
         if let Ok(guard) = self.chain.read()
             && let Some(c) = guard.as_ref()
-            && c.inputs == inputs
+            && (self.frozen || c.inputs == self.inputs())
         {
             return f(c);
         }
-        let chain = Chain::solve(inputs);
+        let chain = Chain::solve(self.inputs());
         let out = f(&chain);
         if let Ok(mut guard) = self.chain.write() {
             *guard = Some(chain);

@@ -95,6 +95,10 @@ pub struct Waypoints {
     /// The solved path of the settings above (recomputed when they change).
     #[serde(skip)]
     solved: RwLock<Option<Solved>>,
+    /// Set on the copy a run flies ([`Waypoints::freeze`]): its settings no longer change, so
+    /// sampling skips comparing them with the solved path's.
+    #[serde(skip)]
+    frozen: bool,
 }
 
 fn default_speed() -> f64 {
@@ -117,6 +121,7 @@ impl Default for Waypoints {
             yaw_at: None,
             yaw: YawProfile::default(),
             solved: RwLock::new(None),
+            frozen: false,
         }
     }
 }
@@ -131,6 +136,7 @@ impl Clone for Waypoints {
             yaw_at: self.yaw_at.clone(),
             yaw: self.yaw,
             solved: RwLock::new(self.solved.read().ok().and_then(|s| s.clone())),
+            frozen: false,
         }
     }
 }
@@ -161,6 +167,10 @@ struct Solved {
     /// `coefficients[axis][segment * 2r + k]`: the coefficient of `s^k`.
     coefficients: Vec<Vec<f64>>,
     r: usize,
+    /// The same per segment and axis (x, y, z, yaw), padded with zero coefficients to degree 7:
+    /// what sampling reads (fixed sizes, no bounds to check; a zero leading coefficient leaves
+    /// Horner's result as it is, bit for bit).
+    segments: Vec<[[f64; 8]; 4]>,
 }
 
 /// Why waypoints cannot make a path (the field is relative to `[reference]`).
@@ -272,7 +282,7 @@ impl Waypoints {
         if let Some(y) = &self.yaw_at {
             axes.push(y.clone());
         }
-        let coefficients = axes
+        let coefficients: Vec<Vec<f64>> = axes
             .iter()
             .map(|values| {
                 minimum_derivative_coefficients(values, &durations, r).ok_or_else(|| {
@@ -286,11 +296,24 @@ impl Waypoints {
                 })
             })
             .collect::<Result<_, _>>()?;
+        let c = 2 * r;
+        let segments = (0..durations.len())
+            .map(|i| {
+                std::array::from_fn(|axis| {
+                    let mut out = [0.0; 8];
+                    if let Some(cs) = coefficients.get(axis) {
+                        out[..c].copy_from_slice(&cs[i * c..(i + 1) * c]);
+                    }
+                    out
+                })
+            })
+            .collect();
         Ok(Solved {
             inputs: self.inputs(),
             times,
             coefficients,
             r,
+            segments,
         })
     }
 
@@ -303,12 +326,20 @@ impl Waypoints {
             && inputs.yaw_at == self.yaw_at
     }
 
+    /// Solves the path of the current settings (if not solved yet) and marks this copy as one
+    /// whose settings stay as they are: a run's own copy (`ReferenceSpec::seeded`).
+    pub fn freeze(&mut self) {
+        self.frozen = false;
+        self.with_solved(|_| ());
+        self.frozen = true;
+    }
+
     /// Evaluates the solved path, solving it first if the settings changed since (the tuning
     /// panel, a sweep or a script may have changed them).
     fn with_solved<R>(&self, f: impl FnOnce(Option<&Solved>) -> R) -> R {
         if let Ok(guard) = self.solved.read()
             && let Some(s) = guard.as_ref()
-            && self.solved_from(&s.inputs)
+            && (self.frozen || self.solved_from(&s.inputs))
         {
             return f(Some(s));
         }
@@ -390,13 +421,22 @@ pub fn minimum_derivative_coefficients(
     x.iter().all(|v| v.is_finite()).then(|| x.as_slice().to_vec())
 }
 
+/// Where an instant falls on the path: its segment, the normalised time s in it, the segment's
+/// duration, and whether the path holds there (before the first or after the last waypoint).
+#[derive(Clone, Copy, Debug)]
+struct Place {
+    segment: usize,
+    s: f64,
+    duration: f64,
+    held: bool,
+}
+
 impl Solved {
-    /// Value and the first two derivatives (per second) of `axis` at `t`.
-    fn axis_at(&self, axis: usize, t: f64) -> [f64; 3] {
+    /// The place of `t` on the path (found once per sample, shared by the axes).
+    #[inline]
+    fn place(&self, t: f64) -> Place {
         let times = &self.times;
         let last = times.len() - 1;
-        let c = 2 * self.r;
-        let coefficients = &self.coefficients[axis];
         let (segment, s) = if t <= times[0] {
             (0, 0.0)
         } else if t >= times[last] {
@@ -406,20 +446,35 @@ impl Solved {
             let i = times.partition_point(|&ti| ti <= t) - 1;
             (i, (t - times[i]) / (times[i + 1] - times[i]))
         };
-        let duration = times[segment + 1] - times[segment];
-        let held = t <= times[0] || t >= times[last];
-        let mut out = [0.0; 3];
-        for (j, o) in out.iter_mut().enumerate() {
-            if held && j > 0 {
-                break;
-            }
-            let mut sum = 0.0;
-            for k in 0..c {
-                sum += coefficients[segment * c + k] * monomial_derivative(k, j, s);
-            }
-            *o = sum / duration.powi(j as i32);
+        Place {
+            segment,
+            s,
+            duration: times[segment + 1] - times[segment],
+            held: t <= times[0] || t >= times[last],
         }
-        out
+    }
+
+    /// Value and the first two derivatives (per second) of `axis` at `place`.
+    #[inline]
+    fn axis_at(&self, axis: usize, place: Place) -> [f64; 3] {
+        let Place {
+            segment,
+            s,
+            duration,
+            held,
+        } = place;
+        // The polynomial and its first two derivatives in s by one Horner pass (p'' = 2 d2).
+        let cs = &self.segments[segment][axis];
+        let (mut p, mut d1, mut d2) = (cs[7], 0.0, 0.0);
+        for &a in cs[..7].iter().rev() {
+            d2 = d2 * s + d1;
+            d1 = d1 * s + p;
+            p = p * s + a;
+        }
+        if held {
+            return [p, 0.0, 0.0];
+        }
+        [p, d1 / duration, 2.0 * d2 / (duration * duration)]
     }
 }
 
@@ -434,14 +489,15 @@ impl Reference for Waypoints {
                 }
                 return out;
             };
+            let place = s.place(t);
             for axis in 0..3 {
-                let [p, v, a] = s.axis_at(axis, t);
+                let [p, v, a] = s.axis_at(axis, place);
                 out.position[axis] = p;
                 out.velocity[axis] = v;
                 out.acceleration[axis] = a;
             }
             if s.coefficients.len() > 3 {
-                let [y, yr, ya] = s.axis_at(3, t);
+                let [y, yr, ya] = s.axis_at(3, place);
                 out.yaw = y;
                 out.yaw_rate = yr;
                 out.yaw_accel = ya;

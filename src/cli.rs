@@ -688,6 +688,23 @@ fn learn_seeds(scenario: &Scenario, spec: &str) -> Result<(), CliError> {
         seeds.len(),
         scenario.run.duration
     );
+    // On the paper's vehicle the band is the printed W_c1's; on another, its Riccati W_c1's.
+    let paper_vehicle = scenario.vehicle == quadsim::model::Vehicle::default();
+    let band_error = |m: &Metrics| {
+        if paper_vehicle {
+            m.w_c1_max_rel_error_paper
+        } else {
+            m.w_c1_max_rel_error_riccati.unwrap_or(f64::INFINITY)
+        }
+    };
+    println!(
+        "  W_c1's 1 % band: {}",
+        if paper_vehicle {
+            "the paper's printed weights"
+        } else {
+            "this vehicle's Riccati weights"
+        }
+    );
     println!("  seed  W_c1 in 1 % band from  final max rel. error  W_c2 quadratic vs Riccati");
     let mut entries = Vec::new();
     let (mut never, mut worst_final, mut worst_w_c2) = (0usize, 0.0f64, 0.0f64);
@@ -704,7 +721,7 @@ fn learn_seeds(scenario: &Scenario, spec: &str) -> Result<(), CliError> {
                         "   never".to_string()
                     }
                 };
-                worst_final = worst_final.max(m.w_c1_max_rel_error_paper);
+                worst_final = worst_final.max(band_error(m));
                 let w2 = targets
                     .and_then(|t| t.w_c2_quadratic_deviation(&m.final_w_c2))
                     .unwrap_or(f64::NAN);
@@ -712,7 +729,7 @@ fn learn_seeds(scenario: &Scenario, spec: &str) -> Result<(), CliError> {
                 println!(
                     "  {:>4}  {entry:>21}  {:>17.3} %  {:>21.2} %",
                     o.seed,
-                    100.0 * m.w_c1_max_rel_error_paper,
+                    100.0 * band_error(m),
                     100.0 * w2
                 );
             }

@@ -495,8 +495,24 @@ pub const EMBEDDED_ASSETS: &[(&str, &str)] = &[
         include_str!("../assets/scenarios/px4-sih-waypoints.toml"),
     ),
     (
+        "scenarios/crazyflie-learning.toml",
+        include_str!("../assets/scenarios/crazyflie-learning.toml"),
+    ),
+    (
+        "scenarios/hummingbird-learning.toml",
+        include_str!("../assets/scenarios/hummingbird-learning.toml"),
+    ),
+    (
         "weights/paper-learned.json",
         include_str!("../assets/weights/paper-learned.json"),
+    ),
+    (
+        "weights/crazyflie-2.1-learned.json",
+        include_str!("../assets/weights/crazyflie-2.1-learned.json"),
+    ),
+    (
+        "weights/hummingbird-learned.json",
+        include_str!("../assets/weights/hummingbird-learned.json"),
     ),
 ];
 

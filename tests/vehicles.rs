@@ -297,3 +297,77 @@ fn each_preset_scenario_is_flown_by_the_papers_controller_and_the_baselines() {
         }
     }
 }
+
+/// The presets whose learning scenario ships learned weights.
+const LEARNING: [(&str, &str); 2] = [
+    ("crazyflie-learning", "builtin:crazyflie-2.1-learned"),
+    ("hummingbird-learning", "builtin:hummingbird-learned"),
+];
+
+#[test]
+fn the_papers_learning_converges_on_each_preset_for_eight_probing_seeds() {
+    for (name, _) in LEARNING {
+        let s = Scenario::builtin(name).expect("built-in");
+        let riccati = s
+            .controller
+            .critic_targets(&s.vehicle)
+            .and_then(|t| t.w_c1)
+            .expect("the vehicle's Riccati W_c1");
+        // The answer is this vehicle's, not the paper's printed weights.
+        let paper = quadsim::sim::PAPER_W_C1;
+        assert!(
+            riccati
+                .iter()
+                .zip(paper)
+                .any(|(r, p)| ((r - p) / p).abs() > 0.05),
+            "{name}: the test needs a target apart from the paper's"
+        );
+        let seeds: Vec<u64> = (1..=8).collect();
+        for o in quadsim::sim::seeds::learn_seeds(&s, &seeds, None).expect("runs") {
+            let m = o.result.expect("learns without diverging");
+            for (k, (w, r)) in m.final_w_c1.iter().zip(riccati).enumerate() {
+                assert!(
+                    ((w - r) / r).abs() < 0.01,
+                    "{name}, seed {}: W_c1[{k}] = {w}, Riccati {r}",
+                    o.seed
+                );
+            }
+            assert!(
+                m.w_c1_within_1pct_since.is_some_and(|t| t < 500.0),
+                "{name}, seed {}: entered the band at {:?}",
+                o.seed,
+                m.w_c1_within_1pct_since
+            );
+        }
+        // With learning off the weights stay at 3, far from the answer.
+        let mut frozen = s.clone();
+        frozen
+            .controller
+            .adp_mut()
+            .expect("the paper's controller")
+            .learning = false;
+        frozen.run.duration = 100.0;
+        frozen.run.steady_window_start = Some(50.0);
+        let mut sim = Simulation::new(&frozen).expect("builds");
+        sim.run_to_end(|_| {}).expect("flies");
+        let m = sim.metrics();
+        assert!(m.w_c1_within_1pct_since.is_none());
+        assert!(m.w_c1_max_rel_error_riccati.expect("a position critic") > 0.5);
+    }
+}
+
+#[test]
+fn the_shipped_preset_weights_are_what_quadsim_learn_writes() {
+    for (name, weights) in LEARNING {
+        let s = Scenario::builtin(name).expect("built-in");
+        let mut sim = Simulation::new(&s).expect("builds");
+        sim.run_to_end(|_| {}).expect("learns");
+        // What `quadsim learn NAME` writes (src/cli.rs: the pretty JSON of the weights).
+        let written = serde_json::to_string_pretty(&sim.weights().expect("critics")).unwrap();
+        let shipped = s.read_referenced(weights).expect("shipped");
+        assert_eq!(
+            written, shipped,
+            "{name}: regenerate {weights} with `quadsim learn {name}` (see docs/vehicles.md)"
+        );
+    }
+}

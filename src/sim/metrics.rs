@@ -74,7 +74,8 @@ pub struct Metrics {
     /// controller has no position critic, so there is no Riccati solution to compare with).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub w_c1_max_rel_error_riccati: Option<f64>,
-    /// Time from which every entry of W_c1 stayed within 1 % of the printed W_c1 (None: never).
+    /// Time from which every entry of W_c1 stayed within 1 % of the printed W_c1 (None: never). On
+    /// a vehicle other than the paper's, within 1 % of that vehicle's Riccati W_c1 instead.
     pub w_c1_within_1pct_since: Option<f64>,
     /// Largest |change| of any W_c2 entry from its initial value.
     pub w_c2_max_abs_change: f64,
@@ -138,9 +139,18 @@ pub struct MetricsAccumulator {
     last_t: f64,
     /// The last W_c1 checked against the printed weights' 1 % band, and the answer.
     band_checked: Option<([f64; 9], bool)>,
+    /// The W_c1 whose 1 % band `w_c1_within_1pct_since` watches (None: the printed W_c1).
+    band_target: Option<[f64; 9]>,
 }
 
 impl MetricsAccumulator {
+    /// The same, watching the 1 % band of `target` instead of the paper's printed W_c1 (another
+    /// vehicle's Riccati weights).
+    pub fn with_band_target(mut self, target: Option<[f64; 9]>) -> Self {
+        self.band_target = target;
+        self
+    }
+
     /// A fresh accumulator for the given windows.
     pub fn new(steady_start: f64, estimation_start: f64) -> Self {
         Self {
@@ -218,7 +228,7 @@ impl MetricsAccumulator {
         }
         let in_band = w_c1
             .iter()
-            .zip(PAPER_W_C1)
+            .zip(self.band_target.unwrap_or(PAPER_W_C1))
             .all(|(w, p)| ((w - p) / p).abs() <= 0.01);
         self.band_checked = Some((*w_c1, in_band));
         in_band

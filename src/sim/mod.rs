@@ -113,6 +113,15 @@ fn riccati_targets(scenario: &Scenario) -> RiccatiTargets {
         .map_or((None, None), |t| (t.w_c1, t.w_c2))
 }
 
+/// The W_c1 whose 1 % band the metrics watch: the paper's printed weights on the paper's vehicle
+/// (`None`), the Riccati weights of the scenario's Q and R on any other vehicle, for which the
+/// printed weights are no answer.
+fn band_target(scenario: &Scenario, riccati_w_c1: Option<[f64; 9]>) -> Option<[f64; 9]> {
+    (scenario.vehicle != crate::model::Vehicle::default())
+        .then_some(riccati_w_c1)
+        .flatten()
+}
+
 /// The wind the plant feels through its air-relative velocity, or `None` when it feels none
 /// (calm air and no quadratic drag).
 fn air_relative_wind(scenario: &Scenario) -> Option<WindField> {
@@ -249,7 +258,8 @@ impl Simulation {
             metrics: MetricsAccumulator::new(
                 scenario.run.steady_start(),
                 scenario.run.estimation_start(),
-            ),
+            )
+            .with_band_target(band_target(scenario, targets.0)),
             riccati_w_c1: targets.0,
             riccati_w_c2: targets.1,
             memo: ExogenousMemo::default(),

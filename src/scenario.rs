@@ -503,6 +503,10 @@ pub const EMBEDDED_ASSETS: &[(&str, &str)] = &[
         include_str!("../assets/scenarios/hummingbird-learning.toml"),
     ),
     (
+        "paths/figure-eight.csv",
+        include_str!("../assets/paths/figure-eight.csv"),
+    ),
+    (
         "weights/paper-learned.json",
         include_str!("../assets/weights/paper-learned.json"),
     ),
@@ -676,11 +680,28 @@ impl Scenario {
                     message: "no such embedded asset".into(),
                 });
         }
-        Ok(read_text_limited(
-            &resolved,
-            MAX_WEIGHTS_FILE_BYTES,
-            "weights file",
-        )?)
+        self.read_referenced_limited(path, MAX_WEIGHTS_FILE_BYTES, "weights file")
+    }
+
+    /// A text file the scenario refers to by `path` (relative to its folder, or an embedded
+    /// asset), at most `limit` bytes; `what` names it in messages.
+    pub fn read_referenced_limited(
+        &self,
+        path: &str,
+        limit: u64,
+        what: &'static str,
+    ) -> Result<String, ScenarioError> {
+        let resolved = self.resolve_path(path);
+        if let Some(rel) = resolved.to_string_lossy().strip_prefix("<embedded>/") {
+            let key = normalise(Path::new(rel));
+            return embedded_asset(&key)
+                .map(str::to_string)
+                .ok_or_else(|| ScenarioError::Io {
+                    path: path.to_string(),
+                    message: "no such embedded asset".into(),
+                });
+        }
+        Ok(read_text_limited(&resolved, limit, what)?)
     }
 
     /// Loads the weights file the controller names (`weights_file`, a kind with critics), if any,
@@ -691,6 +712,62 @@ impl Scenario {
         };
         let text = self.read_referenced(path)?;
         self.weights_from_json(&text, path).map(Some)
+    }
+
+    /// The reference a run of this scenario flies: its seed given to a kind that draws from it
+    /// (motion primitives), a path solved once (waypoints), a path file read and fitted
+    /// (`kind = "file"`, relative to the scenario's folder), with a clear error naming
+    /// `reference.path` when it cannot be.
+    pub fn flown_reference(&self) -> Result<ReferenceSpec, ScenarioError> {
+        let mut r = self.reference.seeded(self.seed);
+        if let ReferenceSpec::File(f) = &mut r
+            && f.splines.is_none()
+        {
+            let field = self
+                .path_of(&crate::reference::KIND)
+                .map_or("reference.path".to_string(), |k| {
+                    k.replace(".kind", ".path")
+                });
+            let text = match f.path.strip_prefix(BUILTIN_PREFIX) {
+                Some(name) => embedded_asset(&format!("paths/{name}.csv"))
+                    .map(str::to_string)
+                    .ok_or_else(|| ScenarioError::Invalid {
+                        field: field.clone(),
+                        value: format!("\"{}\"", f.path),
+                        reason: format!(
+                            "no such built-in path; known: {}",
+                            EMBEDDED_ASSETS
+                                .iter()
+                                .filter_map(|(p, _)| p
+                                    .strip_prefix("paths/")
+                                    .and_then(|p| p.strip_suffix(".csv")))
+                                .map(|n| format!("{BUILTIN_PREFIX}{n}"))
+                                .collect::<Vec<_>>()
+                                .join(", ")
+                        ),
+                    })?,
+                None => self
+                    .read_referenced_limited(&f.path, MAX_WEIGHTS_FILE_BYTES, "path file")
+                    .map_err(|e| ScenarioError::Invalid {
+                        field: field.clone(),
+                        value: format!("\"{}\"", f.path),
+                        reason: format!("cannot be read: {e}"),
+                    })?,
+            };
+            let splines = crate::reference::file::Splines::from_csv(&text).map_err(|e| {
+                ScenarioError::Invalid {
+                    field: field.clone(),
+                    value: format!("\"{}\"", f.path),
+                    reason: if e.line > 0 {
+                        format!("line {}: {}", e.line, e.reason)
+                    } else {
+                        e.reason
+                    },
+                }
+            })?;
+            f.splines = Some(std::sync::Arc::new(splines));
+        }
+        Ok(r)
     }
 
     /// Parses and checks the text of a weights file (`path` names it in messages): both critics'

@@ -138,6 +138,7 @@ crate::registry::kinds! {
     "lissajous" => Lissajous(lissajous::Lissajous),
     "waypoints" => Waypoints(waypoints::Waypoints),
     "primitive" => Primitive(primitive::Primitive),
+    "file" => File(file::FilePath),
 }
 
 impl Default for ReferenceSpec {

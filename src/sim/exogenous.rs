@@ -53,7 +53,7 @@ impl ExogenousTable {
         }
         let steps = steps as usize + 1;
         let len = 2 * steps + 2;
-        let reference = scenario.reference.seeded(scenario.seed);
+        let reference = scenario.flown_reference().ok()?;
         let disturbance = scenario.disturbance.clone();
         let entry = |t: f64| {
             let (d_p, d_a) = disturbance.at(t);
@@ -120,7 +120,8 @@ impl TableCache {
         let same = |a: &Scenario| {
             a.integrator.dt.to_bits() == scenario.integrator.dt.to_bits()
                 && a.run.duration >= scenario.run.duration
-                && a.reference.seeded(a.seed) == scenario.reference.seeded(scenario.seed)
+                && a.reference == scenario.reference
+                && a.seed == scenario.seed
                 && a.disturbance == scenario.disturbance
         };
         let mut seen = self.seen.lock().unwrap_or_else(|e| e.into_inner());

@@ -129,7 +129,10 @@ pub fn check_reference(scenario: &Scenario) -> Result<(), Infeasible> {
         }
     };
     let mut previous: Option<Vector3<f64>> = None;
-    let reference = scenario.reference.seeded(scenario.seed);
+    // A path file that cannot be read is refused when the run starts, with its own message.
+    let Ok(reference) = scenario.flown_reference() else {
+        return Ok(());
+    };
     for k in 0..=n {
         let t = k as f64 * dt;
         let need = need_at(scenario, &reference, &plant, t);

@@ -210,11 +210,24 @@ impl Simulation {
             seed: scenario.seed,
             weights,
         })?;
-        Ok(Self::with_controller(scenario, controller))
+        let reference = scenario.flown_reference()?;
+        Ok(Self::with_parts(scenario, controller, reference))
     }
 
-    /// Builds the simulation around any controller (a baseline, say).
+    /// Builds the simulation around any controller (a baseline, say). A path file that cannot be
+    /// read leaves its reference at the origin ([`Simulation::new`] refuses it instead).
     pub fn with_controller(scenario: &Scenario, controller: Box<dyn Controller>) -> Self {
+        let reference = scenario
+            .flown_reference()
+            .unwrap_or_else(|_| scenario.reference.seeded(scenario.seed));
+        Self::with_parts(scenario, controller, reference)
+    }
+
+    fn with_parts(
+        scenario: &Scenario,
+        controller: Box<dyn Controller>,
+        reference: ReferenceSpec,
+    ) -> Self {
         let i = &scenario.initial;
         let plant = PlantState {
             body: RigidBodyState {
@@ -237,7 +250,7 @@ impl Simulation {
         let mut sim = Self {
             scenario: scenario.clone(),
             vehicle: scenario.plant(),
-            reference: scenario.reference.seeded(scenario.seed),
+            reference,
             disturbance: scenario.disturbance.clone(),
             controller,
             plant,
@@ -482,7 +495,7 @@ impl Simulation {
         self.controller = controller;
         self.ctrl = ctrl;
         self.vehicle = scenario.plant();
-        self.reference = scenario.reference.seeded(scenario.seed);
+        self.reference = scenario.flown_reference()?;
         self.disturbance = scenario.disturbance.clone();
         if scenario.integrator.dt != self.dt {
             // Time goes on from now with the new step.

@@ -154,6 +154,7 @@ pub fn scene_panel_ui(
     paint: Option<ScenePaint>,
 ) -> egui::Rect {
     let frame = state.scene_frame();
+    let waypoints = state.waypoint_positions();
     let view = &mut state.view;
     ui.horizontal(|ui| {
         if ui.button("Fit path").on_hover_text("F").clicked() {
@@ -199,6 +200,32 @@ pub fn scene_panel_ui(
         let scroll = ui.input(|i| i.smooth_scroll_delta.y);
         if scroll != 0.0 {
             view.camera.zoom((-scroll * 0.003).exp());
+        }
+    }
+    // The waypoints' numbers beside their markers.
+    if !waypoints.is_empty() {
+        let ppp = ui.ctx().pixels_per_point();
+        let rect = response.rect;
+        let size_px = [
+            (rect.width() * ppp).round().max(1.0) as u32,
+            (rect.height() * ppp).round().max(1.0) as u32,
+        ];
+        let projector =
+            crate::render::geometry::Projector::new(view.camera.clip_from_world(size_px), size_px);
+        for (i, p) in waypoints.iter().enumerate() {
+            let world = glam::Vec3::new(p[0] as f32, p[1] as f32, p[2] as f32);
+            if let Some(px) = projector.pixel(world) {
+                let at = rect.min + egui::vec2(px.x, px.y) / ppp + egui::vec2(6.0, -6.0);
+                if rect.contains(at) {
+                    ui.painter().text(
+                        at,
+                        egui::Align2::LEFT_BOTTOM,
+                        format!("{}", i + 1),
+                        egui::FontId::proportional(13.0),
+                        Color32::from_rgb(250, 184, 38),
+                    );
+                }
+            }
         }
     }
     if paint.is_none() {

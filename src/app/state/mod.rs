@@ -18,6 +18,9 @@ pub mod run_controls;
 
 use super::theme::Theme;
 use crate::render::{OrbitCamera, SceneFrame};
+
+/// The colour of the waypoint markers in the 3D view (gamma-space RGBA): amber.
+pub const WAYPOINT_COLOR: [f32; 4] = [0.98, 0.72, 0.15, 1.0];
 use crate::scenario::{DEFAULT_SCENARIO, Scenario, ScenarioError};
 use crate::sim::{SimError, Simulation};
 use crate::telemetry::Recording;
@@ -572,6 +575,15 @@ impl AppState {
         let mut frame = SceneFrame::from_recording(rec, index, &self.reference_path);
         frame.style = self.view.settings.theme.scene_style(frame.style);
         frame.style.x_frame = self.scenario.vehicle.frame == crate::model::Frame::X;
+        // The waypoints of a waypoint path, numbered by the 3D view (`waypoint_positions`).
+        let radius = 0.008 * frame.bounds().diagonal().max(0.1);
+        for p in self.waypoint_positions() {
+            frame.markers.push(crate::render::scene::Marker {
+                position: p.map(|x| x as f32),
+                color: WAYPOINT_COLOR,
+                radius,
+            });
+        }
         let shown = index.or(rec.len().checked_sub(1));
         if let Some(sample) = shown.and_then(|i| rec.samples.get(i))
             && let Some(wind) = super::wind_view::wind_at(&self.scenario, sample)
@@ -587,6 +599,15 @@ impl AppState {
         match self.comparison_recording() {
             Some(g) => frame.with_ghost(g, Some(self.view_time())),
             None => frame,
+        }
+    }
+
+    /// The waypoints of the flown scenario's reference when it is a waypoint path (else none),
+    /// world frame, m, in their order.
+    pub fn waypoint_positions(&self) -> Vec<[f64; 3]> {
+        match &self.scenario.reference {
+            crate::reference::ReferenceSpec::Waypoints(w) => w.points.iter().map(|p| p.0).collect(),
+            _ => Vec::new(),
         }
     }
 

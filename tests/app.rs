@@ -1461,3 +1461,92 @@ fn every_plot_of_the_default_layout_at_1280x720_is_as_tall_as_its_labels_need() 
         );
     }
 }
+
+/// Presses the primary button at `from`, moves to `to` in `steps` frames and releases there.
+fn drag(h: &mut Harness<'static, QuadsimApp>, from: egui::Pos2, to: egui::Pos2, shift: bool) {
+    let modifiers = egui::Modifiers {
+        shift,
+        ..Default::default()
+    };
+    let button = |pos, pressed| egui::Event::PointerButton {
+        pos,
+        button: egui::PointerButton::Primary,
+        pressed,
+        modifiers,
+    };
+    h.input_mut()
+        .events
+        .push(egui::Event::ModifiersChanged(modifiers));
+    h.input_mut().events.push(egui::Event::PointerMoved(from));
+    h.run_steps(1);
+    h.input_mut().events.push(button(from, true));
+    h.run_steps(1);
+    let steps = 10;
+    for k in 1..=steps {
+        let at = from + (to - from) * (k as f32 / steps as f32);
+        h.input_mut().events.push(egui::Event::PointerMoved(at));
+        h.run_steps(1);
+    }
+    h.input_mut().events.push(button(to, false));
+    h.run_steps(1);
+    h.input_mut()
+        .events
+        .push(egui::Event::ModifiersChanged(egui::Modifiers::default()));
+    h.run_steps(1);
+}
+
+/// A waypoint's marker dragged in the 3D view moves that waypoint on its horizontal plane (with
+/// Shift: its height alone), and the flown path re-solves through it at once.
+#[test]
+fn dragging_a_waypoint_marker_moves_the_waypoint_and_the_path_resolves() {
+    let mut h = app("crazyflie-waypoints");
+    h.run_steps(3);
+    let waypoints = |h: &Harness<'static, QuadsimApp>| h.state().state.waypoint_positions();
+    let before = waypoints(&h);
+    let path_before = h.state().state.sim.reference_path(0.0, 12.0, 200);
+    let marker = |h: &Harness<'static, QuadsimApp>, i: usize| {
+        let rect = h.state().rects.view_3d.expect("the 3D view is shown");
+        quadsim::app::layout::waypoint_screen_positions(
+            &h.state().state.view.camera,
+            rect,
+            &waypoints(h),
+        )[i]
+            .expect("in front of the camera")
+    };
+    // Waypoint 2 (index 1), 40 points to the right.
+    let from = marker(&h, 1);
+    drag(&mut h, from, from + egui::vec2(40.0, 0.0), false);
+    let after = waypoints(&h);
+    let moved = (after[1][0] - before[1][0]).hypot(after[1][1] - before[1][1]);
+    assert!(
+        moved > 0.05,
+        "waypoint 2 moved {moved} m: {:?} -> {:?}",
+        before[1],
+        after[1]
+    );
+    assert_eq!(after[1][2], before[1][2], "on its horizontal plane");
+    for i in [0, 2, 3, 4] {
+        assert_eq!(after[i], before[i], "waypoint {} stays", i + 1);
+    }
+    // The scenario the app flies has it, and its path goes through it now.
+    let path_after = h.state().state.sim.reference_path(0.0, 12.0, 200);
+    assert_ne!(path_before, path_after, "the path re-solved");
+    // With Shift, only the height changes (dragging up raises it).
+    let from = marker(&h, 1);
+    drag(&mut h, from, from - egui::vec2(0.0, 30.0), true);
+    let raised = waypoints(&h);
+    assert!(
+        raised[1][2] > after[1][2],
+        "{:?} -> {:?}",
+        after[1],
+        raised[1]
+    );
+    assert_eq!((raised[1][0], raised[1][1]), (after[1][0], after[1][1]));
+    // A drag away from any marker still orbits the camera and moves no waypoint.
+    let camera = h.state().state.view.camera;
+    let rect = h.state().rects.view_3d.unwrap();
+    let empty = rect.left_bottom() + egui::vec2(20.0, -20.0);
+    drag(&mut h, empty, empty + egui::vec2(60.0, 0.0), false);
+    assert_eq!(waypoints(&h), raised);
+    assert_ne!(h.state().state.view.camera, camera, "the camera orbited");
+}

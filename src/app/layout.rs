@@ -184,11 +184,56 @@ pub fn scene_panel_ui(
         view.camera,
         paint.unwrap_or_default(),
     );
-    let pan = response.dragged_by(egui::PointerButton::Secondary)
-        || response.dragged_by(egui::PointerButton::Middle)
-        || (response.dragged_by(egui::PointerButton::Primary) && ui.input(|i| i.modifiers.shift));
+    // A drag that starts on a waypoint's marker moves that waypoint: on its horizontal plane,
+    // or, with Shift, up and down.
+    let marker_px = waypoint_screen_positions(&view.camera, response.rect, &waypoints);
+    let pointer = response.interact_pointer_pos();
+    if response.drag_started_by(egui::PointerButton::Primary) {
+        view.dragging_waypoint = pointer.and_then(|at| {
+            marker_px
+                .iter()
+                .enumerate()
+                .filter_map(|(i, p)| p.map(|p| (i, p.distance(at))))
+                .filter(|(_, d)| *d <= WAYPOINT_PICK_RADIUS)
+                .min_by(|a, b| a.1.total_cmp(&b.1))
+                .map(|(i, _)| i)
+        });
+    }
+    let shift = ui.input(|i| i.modifiers.shift);
     let delta = response.drag_delta();
-    if pan {
+    let mut moved = None;
+    if let Some(i) = view.dragging_waypoint {
+        if response.dragged_by(egui::PointerButton::Primary)
+            && let (Some(at), Some(w)) = (pointer, waypoints.get(i))
+        {
+            moved = if shift {
+                // Height: a point per 0.2 % of the camera's distance.
+                let dz = -f64::from(delta.y) * 0.002 * f64::from(view.camera.distance);
+                Some((i, [w[0], w[1], w[2] + dz]))
+            } else {
+                let rect = response.rect;
+                let local = at - rect.min;
+                let size = [
+                    rect.width().round().max(1.0) as u32,
+                    rect.height().round().max(1.0) as u32,
+                ];
+                view.camera
+                    .world_on_plane_z([local.x, local.y], size, w[2] as f32)
+                    .map(|p| (i, [f64::from(p[0]), f64::from(p[1]), w[2]]))
+            };
+        }
+        if response.drag_stopped() || !response.dragged() {
+            view.dragging_waypoint = None;
+        }
+    }
+    let dragging_waypoint = moved.is_some() || view.dragging_waypoint.is_some();
+    let pan = !dragging_waypoint
+        && (response.dragged_by(egui::PointerButton::Secondary)
+            || response.dragged_by(egui::PointerButton::Middle)
+            || (response.dragged_by(egui::PointerButton::Primary) && shift));
+    if dragging_waypoint {
+        // The drag moves the waypoint, not the camera.
+    } else if pan {
         let ppp = ui.ctx().pixels_per_point();
         view.camera
             .pan(delta.x * ppp, delta.y * ppp, response.rect.height() * ppp);
@@ -204,18 +249,10 @@ pub fn scene_panel_ui(
     }
     // The waypoints' numbers beside their markers.
     if !waypoints.is_empty() {
-        let ppp = ui.ctx().pixels_per_point();
         let rect = response.rect;
-        let size_px = [
-            (rect.width() * ppp).round().max(1.0) as u32,
-            (rect.height() * ppp).round().max(1.0) as u32,
-        ];
-        let projector =
-            crate::render::geometry::Projector::new(view.camera.clip_from_world(size_px), size_px);
-        for (i, p) in waypoints.iter().enumerate() {
-            let world = glam::Vec3::new(p[0] as f32, p[1] as f32, p[2] as f32);
-            if let Some(px) = projector.pixel(world) {
-                let at = rect.min + egui::vec2(px.x, px.y) / ppp + egui::vec2(6.0, -6.0);
+        for (i, p) in marker_px.iter().enumerate() {
+            if let Some(p) = p {
+                let at = *p + egui::vec2(6.0, -6.0);
                 if rect.contains(at) {
                     ui.painter().text(
                         at,
@@ -237,7 +274,34 @@ pub fn scene_panel_ui(
             Color32::GRAY,
         );
     }
+    if let Some((i, p)) = moved {
+        state.move_waypoint(i, p);
+    }
     response.rect
+}
+
+/// How near (points) a drag must start to a waypoint's marker to move it.
+pub const WAYPOINT_PICK_RADIUS: f32 = 12.0;
+
+/// Where each waypoint sits on the 3D view's rectangle `rect` (points; `None`: behind the
+/// camera), as the view draws them.
+pub fn waypoint_screen_positions(
+    camera: &crate::render::OrbitCamera,
+    rect: egui::Rect,
+    waypoints: &[[f64; 3]],
+) -> Vec<Option<egui::Pos2>> {
+    let size = [
+        rect.width().round().max(1.0) as u32,
+        rect.height().round().max(1.0) as u32,
+    ];
+    waypoints
+        .iter()
+        .map(|p| {
+            camera
+                .pixel_from_world([p[0] as f32, p[1] as f32, p[2] as f32], size)
+                .map(|[x, y]| rect.min + egui::vec2(x, y))
+        })
+        .collect()
 }
 
 fn plot_options(state: &AppState, height: f32, width_px: f32) -> PlotOptions<'_> {

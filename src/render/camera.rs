@@ -151,6 +151,26 @@ impl OrbitCamera {
         self.clip_from_view(aspect) * self.view_from_world()
     }
 
+    /// Where the line of sight through pixel `px` (from the top-left corner, y down) meets the
+    /// horizontal plane at height `z`, world frame; `None` when it runs parallel to the plane or
+    /// meets it behind the camera.
+    pub fn world_on_plane_z(&self, px: [f32; 2], size_px: [u32; 2], z: f32) -> Option<[f32; 3]> {
+        let inverse = self.clip_from_world(size_px).inverse();
+        let ndc_x = 2.0 * px[0] / size_px[0].max(1) as f32 - 1.0;
+        let ndc_y = 1.0 - 2.0 * px[1] / size_px[1].max(1) as f32;
+        let unproject = |depth: f32| {
+            let h = inverse * Vec4::new(ndc_x, ndc_y, depth, 1.0);
+            Vec3::new(h.x, h.y, h.z) / h.w
+        };
+        let (near, far) = (unproject(0.0), unproject(1.0));
+        let dir = far - near;
+        if dir.z.abs() < 1e-9 {
+            return None;
+        }
+        let t = (z - near.z) / dir.z;
+        (t >= 0.0).then(|| (near + dir * t).to_array())
+    }
+
     /// Where a world point lands, in pixels from the top-left corner (y down), or `None` when it
     /// is behind the near plane.
     pub fn pixel_from_world(&self, p_world: [f32; 3], size_px: [u32; 2]) -> Option<[f32; 2]> {

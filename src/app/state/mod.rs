@@ -170,6 +170,8 @@ pub struct ViewState {
     /// Whether the panes should go back to the default layout on the next frame (the Settings
     /// menu's "Reset layout"; the layout itself is the dock's, `super::dock`).
     pub layout_reset_pending: bool,
+    /// The waypoint (0-based) being dragged in the 3D view.
+    pub dragging_waypoint: Option<usize>,
 }
 
 /// A scenario waiting to replace one with unsaved edits until the user says to discard them.
@@ -256,6 +258,7 @@ impl AppState {
                 show_help: false,
                 jump_text: String::new(),
                 layout_reset_pending: false,
+                dragging_waypoint: None,
             },
             notice,
             page_url: crate::share::LOCAL_PAGE_URL.into(),
@@ -608,6 +611,18 @@ impl AppState {
         match &self.scenario.reference {
             crate::reference::ReferenceSpec::Waypoints(w) => w.points.iter().map(|p| p.0).collect(),
             _ => Vec::new(),
+        }
+    }
+
+    /// Moves waypoint `i` of a waypoint path to `position` (world frame, m) in the tuned scenario
+    /// and applies it: the reference re-solves at once. A position that makes no path (on top of
+    /// a neighbour) stays a draft error, and the flown path stays as it was.
+    pub fn move_waypoint(&mut self, i: usize, position: [f64; 3]) {
+        if let crate::reference::ReferenceSpec::Waypoints(w) = &mut self.draft.scenario.reference
+            && let Some(p) = w.points.get_mut(i)
+        {
+            p.0 = position;
+            self.apply_draft();
         }
     }
 

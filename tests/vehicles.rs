@@ -371,3 +371,26 @@ fn the_shipped_preset_weights_are_what_quadsim_learn_writes() {
         );
     }
 }
+
+#[test]
+fn a_waypoint_path_too_fast_for_a_crazyflie_is_refused_naming_it_the_time_and_the_limit() {
+    use quadsim::sim::feasibility::{Quantity, check_reference};
+    let mut s = Scenario::builtin("crazyflie-waypoints").expect("built-in");
+    assert_eq!(check_reference(&s), Ok(()), "the built-in is feasible");
+    // The 1 m square at 3 m/s: corners of a few tenths of a second ask for about 2 g sideways,
+    // beyond a 1.95 thrust-to-weight ratio.
+    s.set("reference.speed", Value::Number(3.0))
+        .expect("a speed");
+    let e = check_reference(&s).expect_err("too fast for a Crazyflie");
+    assert!(
+        matches!(e.quantity, Quantity::Thrust | Quantity::Tilt),
+        "{e}"
+    );
+    let text = e.to_string();
+    assert!(text.contains("t = "), "{text}");
+    if e.quantity == Quantity::Thrust {
+        assert!(text.contains("crazyflie-2.1's maximum thrust"), "{text}");
+        assert!((e.limit - 4.0 * s.vehicle.k_t).abs() < 1e-12);
+        assert!(e.needed > e.limit);
+    }
+}

@@ -46,6 +46,8 @@ pub struct Infeasible {
     pub needed: f64,
     /// What is available (N, rad or rad/s).
     pub limit: f64,
+    /// The vehicle, as the message names it: its preset (`crazyflie-2.1`), or `vehicle`.
+    pub vehicle: String,
 }
 
 impl std::fmt::Display for Infeasible {
@@ -54,9 +56,9 @@ impl std::fmt::Display for Infeasible {
         match self.quantity {
             Quantity::Thrust => write!(
                 f,
-                "the reference needs {ratio:.2}x the vehicle's maximum thrust at t = {:.2} s \
+                "the reference needs {ratio:.2}x the {}'s maximum thrust at t = {:.2} s \
                  ({:.2} N against 4 k_t = {:.2} N)",
-                self.t, self.needed, self.limit
+                self.vehicle, self.t, self.needed, self.limit
             ),
             Quantity::Tilt => write!(
                 f,
@@ -106,6 +108,10 @@ fn need_at(
 /// asks too much, the worst instant (the largest ratio of need to limit), if any.
 pub fn check_reference(scenario: &Scenario) -> Result<(), Infeasible> {
     let plant = scenario.plant();
+    let vehicle = match scenario.vehicle.preset {
+        crate::model::VehiclePreset::Paper => "vehicle".to_string(),
+        p => p.name().to_string(),
+    };
     let horizon = scenario.run.duration;
     let n = ((horizon / INTERVAL).ceil() as usize).clamp(1, MAX_SAMPLES);
     let dt = horizon / n as f64;
@@ -125,6 +131,7 @@ pub fn check_reference(scenario: &Scenario) -> Result<(), Infeasible> {
                 t,
                 needed,
                 limit,
+                vehicle: vehicle.clone(),
             });
         }
     };

@@ -383,6 +383,7 @@ impl AppState {
         self.start_error = None;
         self.reset();
         self.view.fit_pending = true;
+        self.warn_if_infeasible();
     }
 
     /// Loads the built-in scenario `name` (a preset) and resets, once the user agrees to discard
@@ -496,9 +497,14 @@ impl AppState {
                 }
                 let reference_changed = draft.reference != self.scenario.reference
                     || draft.run.duration != self.scenario.run.duration;
+                let vehicle_changed = draft.vehicle != self.scenario.vehicle
+                    || draft.mismatch != self.scenario.mismatch;
                 self.scenario = draft;
                 if reference_changed {
                     self.refresh_reference_path();
+                }
+                if reference_changed || vehicle_changed {
+                    self.warn_if_infeasible();
                 }
                 if let Some(g) = &mut self.ghost {
                     g.apply_live(&self.scenario);
@@ -579,8 +585,13 @@ impl AppState {
         frame.style = self.view.settings.theme.scene_style(frame.style);
         frame.style.x_frame = self.scenario.vehicle.frame == crate::model::Frame::X;
         // The waypoints of a waypoint path, numbered by the 3D view (`waypoint_positions`).
-        let radius = 0.008 * frame.bounds().diagonal().max(0.1);
-        for p in self.waypoint_positions() {
+        let waypoints = self.waypoint_positions();
+        let radius = if waypoints.is_empty() {
+            0.0
+        } else {
+            0.008 * frame.bounds().diagonal().max(0.1)
+        };
+        for p in waypoints {
             frame.markers.push(crate::render::scene::Marker {
                 position: p.map(|x| x as f32),
                 color: WAYPOINT_COLOR,
@@ -602,6 +613,15 @@ impl AppState {
         match self.comparison_recording() {
             Some(g) => frame.with_ghost(g, Some(self.view_time())),
             None => frame,
+        }
+    }
+
+    /// Says in the status bar when the vehicle cannot fly the scenario's reference (more thrust,
+    /// tilt or body rate than it has: `sim::feasibility`). The app flies it anyway, as
+    /// `quadsim run --allow-infeasible` does, so that a path can be edited back.
+    fn warn_if_infeasible(&mut self) {
+        if let Err(e) = crate::sim::feasibility::check_reference(&self.scenario) {
+            self.set_error(format!("{e}: the run may diverge"));
         }
     }
 
@@ -815,6 +835,28 @@ mod tests {
         let (field, msg) = s.draft.errors.iter().next().expect("one refused field");
         assert!(field.ends_with("observers.position_gain"), "{field}");
         assert!(msg.contains("-5"), "{msg}");
+    }
+
+    #[test]
+    fn an_edit_that_makes_the_path_infeasible_is_flown_with_a_warning() {
+        let mut s = state("crazyflie-waypoints");
+        assert!(
+            s.notice.as_ref().is_none_or(|n| !n.error),
+            "the built-in is feasible"
+        );
+        s.draft
+            .scenario
+            .set("reference.speed", crate::settings::Value::Number(3.0))
+            .expect("a valid speed");
+        s.apply_draft();
+        assert_eq!(s.scenario, s.draft.scenario, "flown anyway");
+        let notice = s.notice.as_ref().expect("a warning");
+        assert!(
+            notice.error && notice.text.contains("t = "),
+            "{}",
+            notice.text
+        );
+        assert!(notice.text.contains("may diverge"), "{}", notice.text);
     }
 
     #[test]

@@ -250,49 +250,33 @@ impl VehiclePreset {
     pub fn vehicle(self) -> Vehicle {
         match self {
             VehiclePreset::Paper => Vehicle::default(),
-            VehiclePreset::Crazyflie21 => {
-                let (mass, gravity, k_eta, k_m, speed_max) = (0.03, 9.81, 2.3e-8, 7.8e-10, 2500.0);
-                let (k_d, k_z, tau_m) = (10.2506e-7, 7.553e-7, 0.072);
-                let hover_speed = (mass * gravity / (4.0 * k_eta)).sqrt();
-                Vehicle {
-                    preset: self,
-                    frame: Frame::X,
-                    rotor_curve: RotorCurve::Quadratic,
-                    rotor_speed: [0.0, speed_max],
-                    mass,
-                    gravity,
-                    arm_length: 0.043,
-                    k_t: k_eta * speed_max * speed_max,
-                    k_o: k_m * speed_max * speed_max,
-                    inertia: [1.43e-5, 1.43e-5, 2.89e-5],
-                    drag: [k_d, k_d, k_z].map(|k| 4.0 * hover_speed * k),
-                    motor_bandwidth: Some(1.0 / tau_m),
-                    drag_area: None,
-                }
+            VehiclePreset::Crazyflie21 => RotorPyParams {
+                mass: 0.03,
+                inertia: [1.43e-5, 1.43e-5, 2.89e-5],
+                arm_length: 0.043,
+                k_eta: 2.3e-8,
+                k_m: 7.8e-10,
+                speed_max: 2500.0,
+                k_d: 10.2506e-7,
+                k_z: 7.553e-7,
+                tau_m: 0.072,
+                parasitic_drag: None,
             }
-            VehiclePreset::Hummingbird => {
-                let (mass, gravity, k_eta, k_m, speed_max) = (0.5, 9.81, 5.57e-6, 1.36e-7, 1500.0);
-                let (k_d, k_z, tau_m) = (1.19e-4, 2.32e-4, 0.005);
-                let hover_speed = (mass * gravity / (4.0 * k_eta)).sqrt();
-                // The parasitic drag c_D = 0.5e-2 N/(m/s)² of the body's x axis as an isotropic
-                // drag area: ½ rho C_D A = c_D.
-                let c_d = 0.5e-2;
-                Vehicle {
-                    preset: self,
-                    frame: Frame::X,
-                    rotor_curve: RotorCurve::Quadratic,
-                    rotor_speed: [0.0, speed_max],
-                    mass,
-                    gravity,
-                    arm_length: 0.17,
-                    k_t: k_eta * speed_max * speed_max,
-                    k_o: k_m * speed_max * speed_max,
-                    inertia: [3.65e-3, 3.68e-3, 7.03e-3],
-                    drag: [k_d, k_d, k_z].map(|k| 4.0 * hover_speed * k),
-                    motor_bandwidth: Some(1.0 / tau_m),
-                    drag_area: Some(2.0 * c_d / AIR_DENSITY),
-                }
+            .vehicle(self),
+            VehiclePreset::Hummingbird => RotorPyParams {
+                mass: 0.5,
+                inertia: [3.65e-3, 3.68e-3, 7.03e-3],
+                arm_length: 0.17,
+                k_eta: 5.57e-6,
+                k_m: 1.36e-7,
+                speed_max: 1500.0,
+                k_d: 1.19e-4,
+                k_z: 2.32e-4,
+                tau_m: 0.005,
+                // The body x axis' parasitic drag c_D = 0.5e-2 N/(m/s)².
+                parasitic_drag: Some(0.5e-2),
             }
+            .vehicle(self),
             VehiclePreset::Px4SihQuadx => {
                 // SIH_L_ROLL = SIH_L_PITCH = 0.2 m is each rotor's lever about the roll and pitch
                 // axes, so the rotor sits 0.2 √2 m from the centre; SIH's thrust is linear in the
@@ -315,6 +299,52 @@ impl VehiclePreset {
                     drag_area: None,
                 }
             }
+        }
+    }
+}
+
+/// The numbers of a RotorPy `*_params.py` file that quadsim's model takes (x frame, rotor speed
+/// from 0, g = 9.81 m/s²).
+struct RotorPyParams {
+    mass: f64,
+    inertia: [f64; 3],
+    arm_length: f64,
+    /// Thrust coefficient, N/(rad/s)².
+    k_eta: f64,
+    /// Yaw moment coefficient, N·m/(rad/s)².
+    k_m: f64,
+    /// rotor_speed_max, rad/s.
+    speed_max: f64,
+    /// Rotor drag coefficients in x, y and in z, per rotor and per rad/s, kg/rad.
+    k_d: f64,
+    k_z: f64,
+    /// Motor time constant, s.
+    tau_m: f64,
+    /// Parasitic drag c_D, N/(m/s)², as an isotropic drag area: ½ rho C_D A = c_D.
+    parasitic_drag: Option<f64>,
+}
+
+impl RotorPyParams {
+    /// K_t = k_eta omega_max², K_o = k_m omega_max², bandwidth 1/tau_m, and the rotor drag
+    /// linearised at hover, 4 omega_hover diag(k_d, k_d, k_z).
+    fn vehicle(&self, preset: VehiclePreset) -> Vehicle {
+        let gravity = 9.81;
+        let speed_max = self.speed_max;
+        let hover_speed = (self.mass * gravity / (4.0 * self.k_eta)).sqrt();
+        Vehicle {
+            preset,
+            frame: Frame::X,
+            rotor_curve: RotorCurve::Quadratic,
+            rotor_speed: [0.0, speed_max],
+            mass: self.mass,
+            gravity,
+            arm_length: self.arm_length,
+            k_t: self.k_eta * speed_max * speed_max,
+            k_o: self.k_m * speed_max * speed_max,
+            inertia: self.inertia,
+            drag: [self.k_d, self.k_d, self.k_z].map(|k| 4.0 * hover_speed * k),
+            motor_bandwidth: Some(1.0 / self.tau_m),
+            drag_area: self.parasitic_drag.map(|c_d| 2.0 * c_d / AIR_DENSITY),
         }
     }
 }

@@ -670,16 +670,6 @@ impl Scenario {
                     ),
                 });
         }
-        let resolved = self.resolve_path(path);
-        if let Some(rel) = resolved.to_string_lossy().strip_prefix("<embedded>/") {
-            let key = normalise(Path::new(rel));
-            return embedded_asset(&key)
-                .map(str::to_string)
-                .ok_or_else(|| ScenarioError::Io {
-                    path: path.to_string(),
-                    message: "no such embedded asset".into(),
-                });
-        }
         self.read_referenced_limited(path, MAX_WEIGHTS_FILE_BYTES, "weights file")
     }
 

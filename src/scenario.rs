@@ -503,6 +503,10 @@ pub const EMBEDDED_ASSETS: &[(&str, &str)] = &[
         include_str!("../assets/scenarios/hummingbird-learning.toml"),
     ),
     (
+        "scenarios/px4-sih-learning.toml",
+        include_str!("../assets/scenarios/px4-sih-learning.toml"),
+    ),
+    (
         "paths/figure-eight.csv",
         include_str!("../assets/paths/figure-eight.csv"),
     ),
@@ -517,6 +521,10 @@ pub const EMBEDDED_ASSETS: &[(&str, &str)] = &[
     (
         "weights/hummingbird-learned.json",
         include_str!("../assets/weights/hummingbird-learned.json"),
+    ),
+    (
+        "weights/px4-sih-quadx-learned.json",
+        include_str!("../assets/weights/px4-sih-quadx-learned.json"),
     ),
 ];
 

@@ -164,11 +164,22 @@ fn independent_lqr_gain(
         cfg.q_body_rates,
     ]
     .concat();
+    // R is written for the paper's 1.79 kg, diag(0.03, 0.03, 0.04) kg·m² vehicle; with
+    // scale_to_vehicle it carries over as the same weight on the accelerations δT / m, τ / I.
+    let paper_inertia = [0.03, 0.03, 0.04];
+    let (mass, per_axis): (f64, [f64; 3]) = if cfg.scale_to_vehicle {
+        (
+            (1.79 / vehicle.mass).powi(2),
+            std::array::from_fn(|k| (paper_inertia[k] / vehicle.inertia[k]).powi(2)),
+        )
+    } else {
+        (1.0, [1.0; 3])
+    };
     let r = [
-        cfg.r_thrust,
-        cfg.r_torque[0],
-        cfg.r_torque[1],
-        cfg.r_torque[2],
+        cfg.r_thrust * mass,
+        cfg.r_torque[0] * per_axis[0],
+        cfg.r_torque[1] * per_axis[1],
+        cfg.r_torque[2] * per_axis[2],
     ];
     let q = nalgebra::DMatrix::from_diagonal(&nalgebra::DVector::from_vec(q));
     let r = nalgebra::DMatrix::from_diagonal(&nalgebra::DVector::from_row_slice(&r));
@@ -193,9 +204,14 @@ fn the_lqr_gain_is_the_independent_riccati_solution() {
         r_torque: [2.0, 9.0, 0.7],
         ..LqrConfig::default()
     };
+    let as_written = LqrConfig {
+        scale_to_vehicle: false,
+        ..uneven.clone()
+    };
     for (vehicle, cfg) in [
         (&paper, LqrConfig::default()),
         (&other, uneven.clone()),
+        (&other, as_written),
         (&paper, uneven),
     ] {
         let want = independent_lqr_gain(vehicle, &cfg);
@@ -458,5 +474,66 @@ fn every_controller_flies_with_the_motor_lag() {
             with < 2.0 * without + 5e-3,
             "{kind}: steady RMS {with} m with the motor lag, {without} m without"
         );
+    }
+}
+
+/// The closed-loop poles of the LQR at hover, sorted, with the code's gain on the independent
+/// linearisation.
+fn lqr_poles(
+    v: &quadsim::model::Vehicle,
+    cfg: &quadsim::control::lqr::LqrConfig,
+) -> Vec<(f64, f64)> {
+    let (a, b) = hover_a_b(v);
+    let k = cfg.gain(v).expect("a gain");
+    let k = nalgebra::DMatrix::from_fn(4, 12, |i, j| k[(i, j)]);
+    let mut poles: Vec<(f64, f64)> = (a - b * k)
+        .complex_eigenvalues()
+        .iter()
+        .map(|l| (l.re, l.im))
+        .collect();
+    poles.sort_by(|x, y| x.partial_cmp(y).unwrap());
+    poles
+}
+
+#[test]
+fn the_default_lqr_places_the_papers_poles_on_every_preset() {
+    use quadsim::control::lqr::LqrConfig;
+    use quadsim::model::VehiclePreset;
+    let paper = quadsim::model::Vehicle::default();
+    let want = lqr_poles(&paper, &LqrConfig::default());
+    for p in VehiclePreset::ALL {
+        // The same drag per unit mass and the same g as the paper's vehicle: what is left is mass
+        // and inertia, which the scaled R takes out.
+        let mut v = p.vehicle();
+        v.drag = std::array::from_fn(|k| paper.drag[k] / paper.mass * v.mass);
+        v.gravity = paper.gravity;
+        let got = lqr_poles(&v, &LqrConfig::default());
+        for (g, w) in got.iter().zip(&want) {
+            let scale = w.0.hypot(w.1);
+            assert!(
+                (g.0 - w.0).abs() < 1e-6 * scale && (g.1 - w.1).abs() < 1e-6 * scale,
+                "{}: pole {g:?}, the paper's {w:?}",
+                p.name()
+            );
+        }
+        // R as written (absolute N and N·m) moves them on every vehicle but the paper's.
+        let as_written = LqrConfig {
+            scale_to_vehicle: false,
+            ..LqrConfig::default()
+        };
+        let moved = lqr_poles(&v, &as_written)
+            .iter()
+            .zip(&want)
+            .map(|(g, w)| (g.0 - w.0).hypot(g.1 - w.1) / w.0.hypot(w.1))
+            .fold(0.0, f64::max);
+        if p == VehiclePreset::Paper {
+            assert!(moved < 1e-12, "paper: {moved}");
+        } else {
+            assert!(
+                moved > 0.05,
+                "{}: absolute R moved the poles by {moved}",
+                p.name()
+            );
+        }
     }
 }

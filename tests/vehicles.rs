@@ -268,15 +268,21 @@ fn each_preset_scenario_is_flown_by_the_papers_controller_and_the_baselines() {
             preset.vehicle(),
             "{name} flies the preset as it is"
         );
-        // The path is 1-2 m across: a controller that tracks it stays well inside a quarter of
-        // a metre in the steady window (those that do not are listed in docs/paper.md §11.5).
-        // The baselines with and without the observers, whose paper gains scale to the vehicle.
+        // Every controller kind, the baselines with and without the observers, at their default
+        // gains, which are stated relative to the vehicle. The path is 1-2 m across: a controller
+        // that tracks it stays well inside a quarter of a metre in the steady window. The one
+        // exception is the PX4 cascade without observers: its position loop is PX4's gentle
+        // one (about 1.3 rad/s, with an integrator mode at 0.21 1/s, docs/paper.md §11.1), which
+        // lets the disturbance's bias push it about 0.3 m off the path, as it does (0.39 m) on
+        // the paper's helix; it gets half a metre.
         for (kind, observers) in [
             ("adp", true),
             ("se3", false),
             ("se3", true),
             ("lqr", false),
             ("lqr", true),
+            ("pid", false),
+            ("pid", true),
             ("pd", false),
             ("pd", true),
         ] {
@@ -290,8 +296,13 @@ fn each_preset_scenario_is_flown_by_the_papers_controller_and_the_baselines() {
             sim.run_to_end(|_| {})
                 .unwrap_or_else(|e| panic!("{name} with {kind} (observers {observers}): {e}"));
             let rms = Vector3::from(sim.metrics().position_rms_steady).norm();
+            let bound = if kind == "pid" && !observers {
+                0.5
+            } else {
+                0.25
+            };
             assert!(
-                rms < 0.25,
+                rms < bound,
                 "{name} with {kind} (observers {observers}): steady RMS {rms} m"
             );
         }
@@ -299,9 +310,10 @@ fn each_preset_scenario_is_flown_by_the_papers_controller_and_the_baselines() {
 }
 
 /// The presets whose learning scenario ships learned weights.
-const LEARNING: [(&str, &str); 2] = [
+const LEARNING: [(&str, &str); 3] = [
     ("crazyflie-learning", "builtin:crazyflie-2.1-learned"),
     ("hummingbird-learning", "builtin:hummingbird-learned"),
+    ("px4-sih-learning", "builtin:px4-sih-quadx-learned"),
 ];
 
 #[test]

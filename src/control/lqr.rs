@@ -61,6 +61,11 @@ pub struct LqrConfig {
     pub r_thrust: f64,
     /// R on the three body torques, 1/(N·m)².
     pub r_torque: [f64; 3],
+    /// Whether R is the paper's vehicle's, scaled to the controller's model of this one: R on the
+    /// thrust times (1.79 kg / m)² and on each torque times (I_paper / I)² per axis, so the same
+    /// weights penalise the same accelerations and place the same poles on any vehicle. On the
+    /// paper's vehicle the factors are exactly 1.
+    pub scale_to_vehicle: bool,
     /// The disturbance observers (off by default).
     #[serde(deserialize_with = "ObserverConfig::deserialize_off_by_default")]
     pub observers: ObserverConfig,
@@ -80,6 +85,7 @@ impl Default for LqrConfig {
             q_body_rates: [1.0; 3],
             r_thrust: 1.0,
             r_torque: [4.0; 3],
+            scale_to_vehicle: true,
             observers: ObserverConfig::off(),
         }
     }
@@ -135,12 +141,19 @@ impl Describe for LqrConfig {
         .unit("1/(N·m)²")
         .range(Range::above(1e-8, 1e8))
         .reset();
+        const SCALE_TO_VEHICLE: Setting = Setting::new(
+            "scale_to_vehicle",
+            "scale R to vehicle",
+            "R is for the paper's 1.79 kg vehicle and scales by (1.79 kg / m)² and (I_paper / I)² to this one (the same poles); off: as written",
+        )
+        .reset();
         v.numbers(&Q_POSITION, &mut self.q_position);
         v.numbers(&Q_VELOCITY, &mut self.q_velocity);
         v.numbers(&Q_ATTITUDE, &mut self.q_attitude);
         v.numbers(&Q_BODY_RATES, &mut self.q_body_rates);
         v.number(&R_THRUST, &mut self.r_thrust);
         v.numbers(&R_TORQUE, &mut self.r_torque);
+        v.flag(&SCALE_TO_VEHICLE, &mut self.scale_to_vehicle);
         describe_section(&mut self.observers, v);
     }
 }
@@ -167,6 +180,26 @@ pub fn hover_model(
 }
 
 impl LqrConfig {
+    /// The diagonal of R on `vehicle` (the controller's model), `[thrust, τ_x, τ_y, τ_z]`: as
+    /// written, or scaled from the paper's vehicle when [`LqrConfig::scale_to_vehicle`] is on
+    /// (`δT = m a`, so `R_T δT² = R_T m² a²`: the same weight on the acceleration needs
+    /// `R_T (m_paper / m)²`; likewise `τ = I ω'` per axis).
+    pub fn input_weights(&self, vehicle: &Vehicle) -> [f64; 4] {
+        let [x, y, z] = self.r_torque;
+        if !self.scale_to_vehicle {
+            return [self.r_thrust, x, y, z];
+        }
+        let paper = Vehicle::default();
+        let square = |f: f64| f * f;
+        let axis = |k: usize| square(paper.inertia[k] / vehicle.inertia[k]);
+        [
+            self.r_thrust * square(paper.mass / vehicle.mass),
+            x * axis(0),
+            y * axis(1),
+            z * axis(2),
+        ]
+    }
+
     /// The LQR gain of these weights on `vehicle`'s hover linearisation ([`hover_model`]).
     pub fn gain(&self, vehicle: &Vehicle) -> Option<Gain> {
         let (a, b) = hover_model(vehicle);
@@ -177,12 +210,8 @@ impl LqrConfig {
             q[6 + k] = self.q_attitude[k];
             q[9 + k] = self.q_body_rates[k];
         }
-        let r = Matrix4::from_diagonal(&nalgebra::Vector4::new(
-            self.r_thrust,
-            self.r_torque[0],
-            self.r_torque[1],
-            self.r_torque[2],
-        ));
+        let r = self.input_weights(vehicle);
+        let r = Matrix4::from_diagonal(&nalgebra::Vector4::new(r[0], r[1], r[2], r[3]));
         lqr_gain(&a, &b, &SMatrix::from_diagonal(&q), &r)
     }
 }

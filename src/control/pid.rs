@@ -14,8 +14,10 @@
 //!    the tilt limit lets through; vertically `|i_v,z| <= g`, frozen while the thrust limit holds.
 //! 3. Acceleration to attitude and thrust (PX4's `MPC_ACC_DECOUPLE`): thrust axis along
 //!    `[a_x, a_y, g]`, its tilt limited to `MPC_TILTMAX_AIR`; collective thrust
-//!    `T = m (g + a_z) / cos(tilt)`, limited to `[MPC_THR_MIN, MPC_THR_MAX]` times the full thrust
-//!    `4 K_t`; desired attitude from the thrust axis and the reference yaw.
+//!    `T = m (g + a_z) / cos(tilt)`, limited below by `MPC_THR_MIN / MPC_THR_HOVER` times the hover
+//!    thrust `m g` (PX4's defaults put it at 0.24 m g; a fraction of the full thrust, as PX4 states
+//!    it, would keep a vehicle with a thrust-to-weight ratio above 8 from descending) and above by
+//!    `MPC_THR_MAX` times the full thrust `4 K_t`; desired attitude from the thrust axis and the reference yaw.
 //! 4. Attitude P on the quaternion error, with the yaw rate fed forward:
 //!    `w_sp = K_att 2 sign(q_e,w) q_e,xyz + Rᵀ e3 psi_d'`, `q_e = q⁻¹ q_d`, each axis limited to
 //!    `MC_*RATE_MAX`. (PX4's yaw weight `MC_YAW_WEIGHT`, which gives tilt priority over yaw for
@@ -74,8 +76,10 @@ pub struct PidConfig {
     pub max_velocity_down: f64,
     /// Largest tilt of the thrust axis, degrees (MPC_TILTMAX_AIR).
     pub max_tilt: f64,
-    /// Smallest collective thrust, a fraction of the full thrust 4 K_t (MPC_THR_MIN).
-    pub min_thrust: f64,
+    /// Smallest collective thrust, a fraction of the hover thrust m g (PX4's MPC_THR_MIN over
+    /// MPC_THR_HOVER: 0.12 / 0.5 by default), so that a vehicle of any thrust-to-weight ratio
+    /// can descend.
+    pub min_thrust_of_hover: f64,
     /// Largest collective thrust, a fraction of the full thrust 4 K_t (MPC_THR_MAX).
     pub max_thrust: f64,
     /// Attitude P gain, roll, pitch, yaw, 1/s (MC_ROLL_P, MC_PITCH_P, MC_YAW_P).
@@ -112,7 +116,7 @@ impl Default for PidConfig {
             max_velocity_up: 3.0,
             max_velocity_down: 1.5,
             max_tilt: 45.0,
-            min_thrust: 0.12,
+            min_thrust_of_hover: 0.24,
             max_thrust: 1.0,
             attitude_p: [6.5, 6.5, 2.8],
             max_rates: [220.0, 220.0, 200.0],
@@ -191,9 +195,9 @@ impl Describe for PidConfig {
         .unit("°")
         .range(Range::positive(89.0));
         const MIN_THRUST: Setting = Setting::new(
-            "min_thrust",
+            "min_thrust_of_hover",
             "min thrust",
-            "smallest collective thrust, a fraction of 4 K_t (PX4 MPC_THR_MIN)",
+            "smallest collective thrust, a fraction of the hover thrust m g (PX4 MPC_THR_MIN / MPC_THR_HOVER, 0.12 / 0.5)",
         )
         .range(Range::closed(0.0, 1.0));
         const MAX_THRUST: Setting = Setting::new(
@@ -259,15 +263,8 @@ impl Describe for PidConfig {
         v.number(&MAX_VELOCITY_UP, &mut self.max_velocity_up);
         v.number(&MAX_VELOCITY_DOWN, &mut self.max_velocity_down);
         v.number(&MAX_TILT, &mut self.max_tilt);
-        v.number(&MIN_THRUST, &mut self.min_thrust);
+        v.number(&MIN_THRUST, &mut self.min_thrust_of_hover);
         v.number(&MAX_THRUST, &mut self.max_thrust);
-        // The thrust range must not be empty.
-        v.constraint(
-            &MIN_THRUST,
-            None,
-            self.min_thrust,
-            Range::closed(0.0, self.max_thrust),
-        );
         v.numbers(&ATTITUDE_P, &mut self.attitude_p);
         v.numbers(&MAX_RATES, &mut self.max_rates);
         v.numbers(&RATE_P, &mut self.rate_p);
@@ -456,8 +453,11 @@ impl Controller for PidController {
         let axis = Vector3::new(acc_sp[0] * xy_scale, acc_sp[1] * xy_scale, g).normalize();
         let full_thrust = 4.0 * v.k_t;
         let thrust_unclamped = v.mass * (g + acc_sp[2]) / axis[2];
-        let thrust =
-            thrust_unclamped.clamp(cfg.min_thrust * full_thrust, cfg.max_thrust * full_thrust);
+        // The range cannot be empty: the hover thrust is below the full thrust on a vehicle
+        // that flies, and the upper end wins if it is not.
+        let max_thrust = cfg.max_thrust * full_thrust;
+        let min_thrust = (cfg.min_thrust_of_hover * v.mass * g).min(max_thrust);
+        let thrust = thrust_unclamped.clamp(min_thrust, max_thrust);
         let world_from_desired = desired_attitude(&axis, r.yaw);
 
         // 4. Attitude P on the quaternion error, yaw-rate feed-forward, rate limits.

@@ -156,6 +156,8 @@ pub trait DescribedList {
     fn push_default(&mut self);
     /// Removes item `i` (below `len`).
     fn remove(&mut self, i: usize);
+    /// Swaps items `i` and `j` (both below `len`): moves a row up or down.
+    fn swap(&mut self, i: usize, j: usize);
     /// An item with the default values (for documenting the item's settings).
     fn template(&self) -> Box<dyn Describe>;
 }
@@ -172,6 +174,9 @@ impl<T: Describe + Default + 'static> DescribedList for Vec<T> {
     }
     fn remove(&mut self, i: usize) {
         Vec::remove(self, i);
+    }
+    fn swap(&mut self, i: usize, j: usize) {
+        self.as_mut_slice().swap(i, j);
     }
     fn template(&self) -> Box<dyn Describe> {
         Box::new(T::default())

@@ -750,6 +750,53 @@ fn gusts_are_added_and_removed_in_the_tuning_panel() {
     assert_eq!(gusts(&h)[0], Default::default());
 }
 
+/// The waypoints are a list in the tuning panel: a row moves up and down, a waypoint is added and
+/// removed, and the running path re-solves through them.
+#[test]
+fn waypoint_rows_move_up_and_down_and_the_path_resolves() {
+    use quadsim::reference::ReferenceSpec;
+    let s = scenario("crazyflie-waypoints");
+    let mut h = Harness::builder()
+        .with_size([1280.0, 3200.0])
+        .with_step_dt(1.0 / 60.0)
+        .build_eframe(move |cc| QuadsimApp::from_creation_context(cc, Some(s)));
+    h.state_mut().state.draft.expand_all = true;
+    h.run_steps(3);
+    let points = |h: &Harness<'_, QuadsimApp>| match &h.state().state.draft.scenario.reference {
+        ReferenceSpec::Waypoints(w) => w.points.iter().map(|p| p.0).collect::<Vec<_>>(),
+        other => panic!("a waypoint path, not {other:?}"),
+    };
+    let before = points(&h);
+    let path_before = h.state().state.sim.reference_path(0.0, 12.0, 200);
+    // Row 2's "up" (every row has one; the first row's is disabled).
+    h.get_all_by_label("up").nth(2).expect("row 2's up").click();
+    h.run_steps(3);
+    let after = points(&h);
+    assert_eq!(after[1], before[2]);
+    assert_eq!(after[2], before[1]);
+    for i in [0, 3, 4] {
+        assert_eq!(after[i], before[i]);
+    }
+    let path_after = h.state().state.sim.reference_path(0.0, 12.0, 200);
+    assert_ne!(path_before, path_after, "the running path re-solved");
+    // And back down: the path it had.
+    h.get_all_by_label("down")
+        .nth(1)
+        .expect("row 1's down")
+        .click();
+    h.run_steps(3);
+    assert_eq!(points(&h), before);
+    assert_eq!(
+        h.state().state.sim.reference_path(0.0, 12.0, 200),
+        path_before
+    );
+    // A waypoint is added at the end and removed again.
+    click(&mut h, "+ waypoint");
+    assert_eq!(points(&h).len(), before.len() + 1);
+    click(&mut h, &format!("remove waypoint {}", before.len()));
+    assert_eq!(points(&h), before);
+}
+
 /// eframe's storage in memory: what `save` writes and the next start reads.
 #[derive(Default)]
 struct MemoryStorage(std::collections::HashMap<String, String>);

@@ -243,7 +243,8 @@ impl Visitor for TuningVisitor<'_> {
         (kind != current).then_some(kind)
     }
     fn list(&mut self, s: &Setting, v: &mut dyn DescribedList) {
-        // A row with the count and an add button, then one section per item with a remove button.
+        // A row with the count and an add button, then one section per item with buttons that
+        // remove it or move it up or down the list.
         let mut add = false;
         self.row(s, |ui, _| {
             ui.weak(format!("{}", v.len()));
@@ -252,21 +253,37 @@ impl Visitor for TuningVisitor<'_> {
             r
         });
         let mut remove = None;
-        for k in 0..v.len() {
+        let mut swap = None;
+        let n = v.len();
+        for k in 0..n {
             let label = format!("{} {k}", s.label);
             self.section(&item_key(s.key, k), &label, &mut |vis| {
                 v.item(k).describe(vis)
             });
-            if self
-                .ui
-                .small_button(format!("remove {} {k}", s.label))
-                .clicked()
-            {
-                remove = Some(k);
-            }
+            self.ui.horizontal(|ui| {
+                if ui.small_button(format!("remove {} {k}", s.label)).clicked() {
+                    remove = Some(k);
+                }
+                if ui
+                    .add_enabled(k > 0, egui::Button::new("up").small())
+                    .on_hover_text(format!("move {} {k} up the list", s.label))
+                    .clicked()
+                {
+                    swap = Some((k - 1, k));
+                }
+                if ui
+                    .add_enabled(k + 1 < n, egui::Button::new("down").small())
+                    .on_hover_text(format!("move {} {k} down the list", s.label))
+                    .clicked()
+                {
+                    swap = Some((k, k + 1));
+                }
+            });
         }
         if let Some(k) = remove {
             v.remove(k);
+        } else if let Some((i, j)) = swap {
+            v.swap(i, j);
         }
         if add {
             v.push_default();

@@ -235,6 +235,11 @@ pub struct SweepArgs {
     /// No figures (they need a graphics adapter and the `gui` feature).
     #[arg(long)]
     pub no_figures: bool,
+    /// Fly samples whose reference the vehicle cannot follow (more thrust, tilt or body rate
+    /// than it has) instead of refusing them: the sweep whole when no drawn field changes that,
+    /// else each such sample as a failed row
+    #[arg(long)]
+    pub allow_infeasible: bool,
     /// No progress bar and no summary.
     #[arg(long, short)]
     pub quiet: bool,
@@ -1179,6 +1184,7 @@ fn bench_sweep(args: &BenchArgs) -> Result<(), CliError> {
                     stop_after: None,
                     out_dir: None,
                     progress: &mut |_| {},
+                    allow_infeasible: false,
                 },
             )?;
             best = best.min(start.elapsed().as_secs_f64());
@@ -1315,6 +1321,7 @@ fn sweep(args: &SweepArgs) -> Result<(), CliError> {
             stop_after: args.stop_after,
             out_dir: Some(&out),
             progress: &mut progress,
+            allow_infeasible: args.allow_infeasible,
         },
     )?;
     pb.finish_and_clear();

@@ -34,6 +34,10 @@
 //!     files_menu: {...}, download_scenario: {...} | null,  // the latter while Files is open
 //!     download_csv, upload_recording, upload_sweep: {...} | null,  // while Files is open
 //!     fly_sample: {...} | null,       // the sweep window's "Fly this sample"
+//!     tuning: { "vehicle": {...}, "vehicle.preset": {...},   // the tuning panel's section
+//!               "vehicle.preset=hummingbird": {...}, ... },  // headers and choices on screen,
+//!                                     // and the options of an open choice
+//!     waypoint_markers: [{x, y} | null, ...],  // the 3D view's waypoint markers
 //!   },
 //!   loaded_recording_samples: 0,      // rows of an opened recording CSV
 //!   sweep: null | { name, rows, total, failed, selected, error },  // the sweep results window
@@ -77,6 +81,24 @@ impl CssRect {
     }
 }
 
+/// A point on the screen in CSS pixels, relative to the canvas' top-left corner.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct CssPoint {
+    pub x: f32,
+    pub y: f32,
+}
+
+#[cfg(feature = "gui")]
+impl CssPoint {
+    /// Converts a point in egui points to CSS pixels (as [`CssRect::from_egui`]).
+    pub fn from_egui(p: eframe::egui::Pos2, zoom_factor: f32) -> Self {
+        Self {
+            x: p.x * zoom_factor,
+            y: p.y * zoom_factor,
+        }
+    }
+}
+
 /// The screen rectangles of the controls a browser test clicks. `None` while not on screen.
 #[derive(Clone, Debug, Default, PartialEq, Serialize)]
 pub struct PublishedControls {
@@ -96,6 +118,12 @@ pub struct PublishedControls {
     pub upload_sweep: Option<CssRect>,
     /// The sweep results window's "Fly this sample" button, while the window shows results.
     pub fly_sample: Option<CssRect>,
+    /// The tuning panel's section headers and choice boxes on screen, by field path
+    /// (`"vehicle"`, `"vehicle.preset"`), and each option of an open choice box
+    /// (`"vehicle.preset=crazyflie-2.1"`).
+    pub tuning: BTreeMap<String, CssRect>,
+    /// Where the 3D view draws each waypoint's marker (`null`: behind the camera).
+    pub waypoint_markers: Vec<Option<CssPoint>>,
 }
 
 /// The docked panes.

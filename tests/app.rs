@@ -1351,6 +1351,7 @@ mismatch.mass = { scale = { uniform = [0.8, 1.2] } }
             stop_after: None,
             out_dir: Some(&dir),
             progress: &mut |_: Progress| {},
+            allow_infeasible: false,
         },
     )
     .expect("the sweep runs");

@@ -62,6 +62,7 @@ fn run(
             stop_after,
             out_dir: out,
             progress: &mut progress,
+            allow_infeasible: false,
         },
     )
     .expect("the sweep runs")
@@ -916,4 +917,102 @@ fn a_base_scenarios_weights_file_travels_with_its_results_folder() {
         debug_metrics(&from_disk, true),
         "the uploaded sample flies as the folder's"
     );
+}
+
+/// The Crazyflie's waypoint square at 0.5 m/s (feasible) and 3 m/s (beyond its thrust or tilt:
+/// `a_waypoint_path_too_fast_for_a_crazyflie_is_refused...` in tests/vehicles.rs).
+const SPEEDS: &str = r#"
+name = "speeds"
+base = "crazyflie-waypoints"
+seed = 1
+samples = 4
+
+[parameters]
+run.duration = 3.0
+run.steady_window_start = 1.0
+reference.speed = { list = [0.5, 3.0] }
+"#;
+
+fn run_allowing(spec: &SweepSpec, allow_infeasible: bool) -> Result<Results, String> {
+    let stop = AtomicBool::new(false);
+    let mut progress = |_: Progress| {};
+    quadsim::sweep::run(
+        spec,
+        RunOptions {
+            threads: 2,
+            shard: None,
+            stop: &stop,
+            stop_after: None,
+            out_dir: None,
+            progress: &mut progress,
+            allow_infeasible,
+        },
+    )
+    .map_err(|e| e.to_string())
+}
+
+#[test]
+fn an_infeasible_sample_is_a_failed_row_that_says_why_unless_allowed() {
+    let s = spec(SPEEDS);
+    let checked = run_allowing(&s, false).expect("runs");
+    for row in &checked.rows {
+        let speed = [0.5, 3.0][row.index as usize % 2];
+        // Each sample is checked on its own, as `quadsim run` checks a run.
+        let mut alone = Scenario::builtin("crazyflie-waypoints").unwrap();
+        alone
+            .set("reference.speed", quadsim::settings::Value::Number(speed))
+            .unwrap();
+        let expected = quadsim::sim::feasibility::check_reference(&alone);
+        match &row.failure {
+            Some(why) => {
+                let e = expected.expect_err("refused only when infeasible");
+                assert_eq!(why, &format!("infeasible: {e}"));
+                assert_eq!(speed, 3.0);
+                assert_eq!(
+                    row.metrics.last().copied().flatten(),
+                    Some(0.0),
+                    "not flown"
+                );
+            }
+            None => {
+                assert!(expected.is_ok());
+                assert_eq!(speed, 0.5);
+            }
+        }
+    }
+    // A list is a grid axis: each of the 4 samples at both speeds.
+    assert_eq!(checked.rows.len(), 8);
+    assert_eq!(checked.meta.failed, 4);
+    // Allowed, every sample flies; the feasible ones give the same bits as before.
+    let allowed = run_allowing(&s, true).expect("runs");
+    for (a, c) in allowed.rows.iter().zip(&checked.rows) {
+        assert!(
+            a.failure
+                .as_deref()
+                .is_none_or(|w| !w.starts_with("infeasible")),
+            "{:?}",
+            a.failure
+        );
+        if c.failure.is_none() {
+            assert_eq!(a.metrics, c.metrics);
+        }
+    }
+}
+
+#[test]
+fn a_sweep_whose_every_sample_is_infeasible_is_refused_before_it_runs() {
+    // The speed is a constant and nothing drawn changes the path or the vehicle: one check holds
+    // for every sample.
+    let text = SPEEDS
+        .replace(
+            "reference.speed = { list = [0.5, 3.0] }",
+            "reference.speed = 3.0\ncontroller.observers.position_gain = { uniform = [40.0, 80.0] }",
+        )
+        .replace("name = \"speeds\"", "name = \"too-fast\"");
+    let s = spec(&text);
+    let e = run_allowing(&s, false).expect_err("refused");
+    assert!(e.contains("t = ") && e.contains("every sample"), "{e}");
+    assert!(e.contains("--allow-infeasible"), "{e}");
+    let allowed = run_allowing(&s, true).expect("flown when allowed");
+    assert_eq!(allowed.rows.len(), 4);
 }

@@ -13,6 +13,7 @@ from __future__ import annotations
 import json
 import sys
 import time
+import warnings
 from dataclasses import dataclass, field
 from typing import Iterable, Iterator, Optional, Sequence, Union
 
@@ -187,13 +188,34 @@ def _result(parts, recording: bool, cls=RunResult, **extra):
 ScenarioLike = Union[Scenario, str, dict, "os.PathLike"]
 
 
-def run(scenario: ScenarioLike = "paper-tracking", *, recording: bool = True) -> RunResult:
+def _check_feasible(scenario, allow_infeasible: bool) -> None:
+    """Refuses (or, allowed, warns about) a reference the vehicle cannot follow, as the CLI does."""
+    why = _quadsim._feasibility(scenario)
+    if why is None:
+        return
+    if not allow_infeasible:
+        raise ScenarioError(
+            f"{why}; allow_infeasible=True flies it anyway", path="reference", reason=why
+        )
+    warnings.warn(f"{why} (flown anyway: allow_infeasible=True)", stacklevel=3)
+
+
+def run(
+    scenario: ScenarioLike = "paper-tracking",
+    *,
+    recording: bool = True,
+    allow_infeasible: bool = False,
+) -> RunResult:
     """Runs a scenario to its horizon, as ``quadsim run`` does, with the GIL released.
 
     ``scenario``: a :class:`Scenario`, a built-in name, a path, TOML text or a dict. Returns the
     metrics (the very floats of ``quadsim run --metrics``) and the :class:`Recording`. A run
-    that breaks a limit raises :class:`DivergedError` carrying the run up to then.
+    that breaks a limit raises :class:`DivergedError` carrying the run up to then. A reference
+    the vehicle cannot follow (more thrust, tilt or body rate than it has) raises
+    :class:`ScenarioError` naming the time and the limit before anything runs, unless
+    ``allow_infeasible=True`` (then it warns), as ``quadsim run --allow-infeasible``.
     """
+    _check_feasible(scenario, allow_infeasible)
     return _result(_quadsim._run(scenario), recording)
 
 
@@ -203,6 +225,7 @@ def learn(
     *,
     threads: Optional[int] = None,
     recording: bool = True,
+    allow_infeasible: bool = False,
 ):
     """Runs a learning scenario (default: the paper's learning phase).
 
@@ -210,8 +233,10 @@ def learn(
     weights). With ``seeds`` (``"1-32"``, ``[3, 5, 8]``, an int): the scenario once per probing
     seed, in parallel on ``threads`` threads (default: every core) with the GIL released, as
     ``quadsim learn --seeds``; returns one :class:`SeedResult` per seed, in order (no
-    recordings: a 600 s run records tens of MB).
+    recordings: a 600 s run records tens of MB). An infeasible reference is refused as by
+    :func:`run`.
     """
+    _check_feasible(scenario, allow_infeasible)
     if seeds is None:
         parts, weights = _quadsim._learn(scenario)
         return _result(
@@ -327,7 +352,13 @@ class SweepResults:
 
 
 def sweep(
-    source, threads: Optional[int] = None, shard=None, *, out_dir=None, progress=False
+    source,
+    threads: Optional[int] = None,
+    shard=None,
+    *,
+    out_dir=None,
+    progress=False,
+    allow_infeasible: bool = False,
 ) -> SweepResults:
     """Runs a sweep as ``quadsim sweep`` does, with the GIL released, on ``threads`` threads
     (default: every core).
@@ -342,11 +373,20 @@ def sweep(
     Ctrl-C (``KeyboardInterrupt``), or an exception raised by ``progress``, stops the sweep: no
     new sample starts, ``out_dir`` holds a valid results folder of every finished sample (as the
     command's Ctrl-C leaves it), and the exception propagates.
+
+    Samples whose reference their vehicle cannot follow are refused, as ``quadsim sweep`` refuses
+    them: the whole sweep with :class:`ScenarioError` when no drawn field changes that, else
+    each such sample as a failed row. ``allow_infeasible=True`` flies them.
     """
     report = _stderr_progress() if progress is True else (progress or None)
     try:
         native = _quadsim._sweep(
-            source, threads, shard, None if out_dir is None else str(out_dir), report
+            source,
+            threads,
+            shard,
+            None if out_dir is None else str(out_dir),
+            report,
+            bool(allow_infeasible),
         )
     finally:
         if progress is True:

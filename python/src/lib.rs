@@ -361,6 +361,16 @@ fn _learn<'py>(
     ))
 }
 
+/// `_feasibility(scenario)`: why the scenario's vehicle cannot follow its reference (the
+/// message `quadsim run` refuses it with), or None ([`quadsim::sim::feasibility`]).
+#[pyfunction]
+fn _feasibility(scenario: &Bound<'_, PyAny>) -> PyResult<Option<String>> {
+    let s = PyScenario::from_any(scenario)?;
+    Ok(quadsim::sim::feasibility::check_reference(&s)
+        .err()
+        .map(|e| format!("{}: {e}", s.name)))
+}
+
 /// Parses a seed list such as `"1-32"` or `"3,5,8"`.
 #[pyfunction]
 fn parse_seeds(spec: &str) -> PyResult<Vec<u64>> {
@@ -678,6 +688,7 @@ fn _quadsim(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyScenario>()?;
     m.add_class::<PySimulation>()?;
     m.add_function(wrap_pyfunction!(_run, m)?)?;
+    m.add_function(wrap_pyfunction!(_feasibility, m)?)?;
     m.add_function(wrap_pyfunction!(_learn, m)?)?;
     m.add_function(wrap_pyfunction!(_learn_seeds, m)?)?;
     m.add_function(wrap_pyfunction!(parse_seeds, m)?)?;

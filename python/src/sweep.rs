@@ -202,13 +202,14 @@ fn load_spec(source: &Bound<'_, PyAny>) -> PyResult<SweepSpec> {
     spec.map_err(|e| scenario_error(py, &e))
 }
 
-/// `_sweep(source, threads, shard, out_dir, progress)`: runs the sweep (or shard `"K/N"` or
-/// `(K, N)`) on `threads` threads (None: every core) without the GIL. The calling thread waits,
+/// `_sweep(source, threads, shard, out_dir, progress, allow_infeasible)`: runs the sweep (or
+/// shard `"K/N"` or `(K, N)`) on `threads` threads (None: every core) without the GIL; samples
+/// whose reference their vehicle cannot follow are refused unless `allow_infeasible`. The calling thread waits,
 /// calling `progress(done, failed, total)` (when given) as samples finish and checking for
 /// signals: Ctrl-C (KeyboardInterrupt) or any exception from `progress` stops the sweep (no new
 /// sample starts), the results folder keeps every finished sample, and the exception is raised.
 #[pyfunction]
-#[pyo3(signature = (source, threads = None, shard = None, out_dir = None, progress = None))]
+#[pyo3(signature = (source, threads = None, shard = None, out_dir = None, progress = None, allow_infeasible = false))]
 pub fn _sweep(
     py: Python<'_>,
     source: &Bound<'_, PyAny>,
@@ -216,6 +217,7 @@ pub fn _sweep(
     shard: Option<&Bound<'_, PyAny>>,
     out_dir: Option<PathBuf>,
     progress: Option<Bound<'_, PyAny>>,
+    allow_infeasible: bool,
 ) -> PyResult<PySweepResults> {
     let spec = load_spec(source)?;
     let shard = match shard {
@@ -269,6 +271,7 @@ pub fn _sweep(
                     stop_after: None,
                     out_dir,
                     progress: &mut report,
+                    allow_infeasible,
                 },
             )
         });

@@ -251,3 +251,30 @@ def test_a_crazyflie_flies_waypoints_through_scenario_paths():
     # Choosing a preset by its path sets every vehicle field.
     s["vehicle.preset"] = "hummingbird"
     assert s["vehicle.mass"] == 0.5 and s["vehicle.arm_length"] == 0.17
+
+
+def test_a_path_too_fast_for_the_vehicle_is_refused_naming_time_and_limit(cli, tmp_path):
+    s = quadsim.Scenario("crazyflie-waypoints")
+    s["reference.speed"] = 3.0
+    s["run.steady_window_start"] = 1.0
+    s["run.duration"] = 3.0
+    # As `quadsim run` refuses it: before anything runs, with the time, the quantity and the limit.
+    with pytest.raises(quadsim.ScenarioError) as e:
+        quadsim.run(s)
+    text = str(e.value)
+    assert "t = " in text and "crazyflie-2.1" in text and "allow_infeasible" in text, text
+    assert e.value.path == "reference"
+    with pytest.raises(quadsim.ScenarioError):
+        quadsim.learn(s)
+    # Allowed, it warns and flies (to its end or to a limit).
+    with pytest.warns(UserWarning, match="t = "):
+        try:
+            quadsim.run(s, allow_infeasible=True)
+        except quadsim.DivergedError:
+            pass
+    # The CLI refuses the same file with the same words.
+    path = tmp_path / "too-fast.toml"
+    path.write_text(s.to_toml())
+    out = subprocess.run([cli, "run", "--quiet", str(path)], capture_output=True, text=True)
+    assert out.returncode != 0, out.stderr
+    assert e.value.args[0].split(";")[0].split(": ", 1)[1] in out.stderr, out.stderr

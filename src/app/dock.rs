@@ -359,7 +359,9 @@ impl Behavior<Pane> for PaneBehavior<'_> {
             .show(ui, |ui| match *pane {
                 Pane::Scene => {
                     let size = ui.available_size();
-                    self.rects.view_3d = Some(layout::scene_panel_ui(ui, state, size, self.paint));
+                    let (rect, markers) = layout::scene_panel_ui(ui, state, size, self.paint);
+                    self.rects.view_3d = Some(rect);
+                    self.rects.waypoint_markers = markers;
                 }
                 Pane::Plots(g) => {
                     let rows = layout::group_rows(g, state);
@@ -371,7 +373,12 @@ impl Behavior<Pane> for PaneBehavior<'_> {
                         .show(ui, |ui| layout::plot_rows_ui(ui, state, &rows, h));
                 }
                 Pane::Tuning => {
-                    if tuning::tuning_ui(ui, &mut state.draft, &state.scenario) {
+                    if tuning::tuning_ui(
+                        ui,
+                        &mut state.draft,
+                        &state.scenario,
+                        &mut self.rects.tuning,
+                    ) {
                         state.reset();
                     }
                 }

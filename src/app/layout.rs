@@ -152,7 +152,7 @@ pub fn scene_panel_ui(
     state: &mut AppState,
     size: egui::Vec2,
     paint: Option<ScenePaint>,
-) -> egui::Rect {
+) -> (egui::Rect, Vec<Option<egui::Pos2>>) {
     let frame = state.scene_frame();
     let waypoints = state.waypoint_positions();
     let view = &mut state.view;
@@ -277,7 +277,7 @@ pub fn scene_panel_ui(
     if let Some((i, p)) = moved {
         state.move_waypoint(i, p);
     }
-    response.rect
+    (response.rect, marker_px)
 }
 
 /// How near (points) a drag must start to a waypoint's marker to move it.

@@ -44,7 +44,9 @@ use eframe::egui;
 
 use crate::render::{SceneCallbackResources, ScenePaint, error_colormap};
 use crate::scenario::Scenario;
-use crate::web_state::{CssRect, PublishedControls, PublishedGhost, PublishedState, srgb8};
+use crate::web_state::{
+    CssPoint, CssRect, PublishedControls, PublishedGhost, PublishedState, srgb8,
+};
 
 pub use dock::{Dock, Pane};
 #[cfg(not(target_arch = "wasm32"))]
@@ -61,7 +63,7 @@ pub use state::{
 pub use theme::Theme;
 
 /// Screen rectangles (points) of the controls an external driver clicks (the web demo's tests).
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct ControlRects {
     /// Play/pause button.
     pub play_pause: Option<egui::Rect>,
@@ -83,6 +85,10 @@ pub struct ControlRects {
     pub upload_recording: Option<egui::Rect>,
     /// Web: the Files menu's "Open sweep results…" entry, while the menu is open.
     pub upload_sweep: Option<egui::Rect>,
+    /// The tuning panel's sections and choices on screen, by field path (`tuning::tuning_ui`).
+    pub tuning: std::collections::BTreeMap<String, egui::Rect>,
+    /// Where the 3D view draws each waypoint's marker (`None`: behind the camera).
+    pub waypoint_markers: Vec<Option<egui::Pos2>>,
 }
 
 /// The 3D renderer the app draws its view with, as the window or eframe hands it over.
@@ -260,6 +266,18 @@ impl QuadsimApp {
                 upload_recording: rect(self.rects.upload_recording),
                 upload_sweep: rect(self.rects.upload_sweep),
                 fly_sample: rect(self.sweep.fly_button),
+                tuning: self
+                    .rects
+                    .tuning
+                    .iter()
+                    .filter_map(|(k, r)| Some((k.clone(), rect(Some(*r))?)))
+                    .collect(),
+                waypoint_markers: self
+                    .rects
+                    .waypoint_markers
+                    .iter()
+                    .map(|p| p.map(|p| CssPoint::from_egui(p, self.zoom_factor)))
+                    .collect(),
             },
             sweep: self.sweep.published(),
             layout: {
@@ -345,7 +363,9 @@ impl QuadsimApp {
             View::All => self.layout_ui(ui),
             View::Scene => {
                 let paint = self.renderer.as_ref().map(|r| r.paint);
-                self.rects.view_3d = Some(layout::scene_panel_ui(ui, &mut self.state, size, paint));
+                let (rect, markers) = layout::scene_panel_ui(ui, &mut self.state, size, paint);
+                self.rects.view_3d = Some(rect);
+                self.rects.waypoint_markers = markers;
             }
             _ => {
                 let rows = layout::view_rows(view, &self.state);

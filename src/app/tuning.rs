@@ -30,6 +30,17 @@ struct TuningVisitor<'a> {
     open: bool,
     /// Every section forced open (the panel's "expand all").
     expand: bool,
+    /// The screen rectangles of what is on screen, by field path: each section's header (its
+    /// path), each choice's box (its path) and, while that box is open, each option
+    /// (`path=option`). The browser tests click at them.
+    rects: &'a mut BTreeMap<String, egui::Rect>,
+}
+
+/// Records `rect` under `key` if any of it is on screen in `ui`.
+fn record(rects: &mut BTreeMap<String, egui::Rect>, ui: &egui::Ui, key: String, rect: egui::Rect) {
+    if ui.clip_rect().intersects(rect) {
+        rects.insert(key, rect);
+    }
 }
 
 /// A DragValue speed that suits the size of the value.
@@ -114,7 +125,8 @@ impl Visitor for TuningVisitor<'_> {
         let errors = self.errors;
         let mut sub_path = self.path.clone();
         sub_path.push(key.to_string());
-        egui::CollapsingHeader::new(RichText::new(label).strong())
+        let rects = &mut *self.rects;
+        let header = egui::CollapsingHeader::new(RichText::new(label).strong())
             .id_salt(&path)
             .default_open(open)
             .open(expand.then_some(true))
@@ -125,9 +137,12 @@ impl Visitor for TuningVisitor<'_> {
                     errors,
                     open,
                     expand,
+                    rects,
                 };
                 body(&mut sub);
-            });
+            })
+            .header_response;
+        record(self.rects, self.ui, path, header.rect);
     }
     fn number(&mut self, s: &Setting, v: &mut f64) {
         self.row(s, |ui, l| drag(ui, v, l));
@@ -229,17 +244,22 @@ impl Visitor for TuningVisitor<'_> {
     ) -> Option<&'static str> {
         let mut kind = current;
         let id = join(&self.path, s.key);
+        let mut rects = std::mem::take(self.rects);
         self.row(s, |ui, l| {
-            egui::ComboBox::from_id_salt(id)
+            let r = egui::ComboBox::from_id_salt(&id)
                 .selected_text(current)
                 .show_ui(ui, |ui| {
                     for k in options {
-                        ui.selectable_value(&mut kind, *k, *k);
+                        let r = ui.selectable_value(&mut kind, *k, *k);
+                        record(&mut rects, ui, format!("{id}={k}"), r.rect);
                     }
                 })
                 .response
-                .labelled_by(l)
+                .labelled_by(l);
+            record(&mut rects, ui, id.clone(), r.rect);
+            r
         });
+        *self.rects = rects;
         (kind != current).then_some(kind)
     }
     fn list(&mut self, s: &Setting, v: &mut dyn DescribedList) {
@@ -293,8 +313,15 @@ impl Visitor for TuningVisitor<'_> {
 
 /// The whole tuning panel (in a scroll area): the draft's settings, its refused values (with a
 /// button back to the `running` scenario's) and the fields waiting for a reset. Returns whether
-/// the user asked for that reset.
-pub fn tuning_ui(ui: &mut egui::Ui, draft: &mut Draft, running: &Scenario) -> bool {
+/// the user asked for that reset. `rects` gets this frame's rectangles of the sections and
+/// choices on screen (see `TuningVisitor::rects`).
+pub fn tuning_ui(
+    ui: &mut egui::Ui,
+    draft: &mut Draft,
+    running: &Scenario,
+    rects: &mut BTreeMap<String, egui::Rect>,
+) -> bool {
+    rects.clear();
     let mut reset = false;
     ui.horizontal(|ui| {
         ui.heading("Tuning");
@@ -342,6 +369,7 @@ pub fn tuning_ui(ui: &mut egui::Ui, draft: &mut Draft, running: &Scenario) -> bo
                 errors: &draft.errors,
                 open: true,
                 expand: draft.expand_all,
+                rects,
             };
             draft.scenario.describe(&mut v);
         });

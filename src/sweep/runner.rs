@@ -159,6 +159,33 @@ pub struct RunOptions<'a> {
     pub out_dir: Option<&'a Path>,
     /// Called after every finished sample.
     pub progress: &'a mut dyn FnMut(Progress),
+    /// Fly samples whose reference the vehicle cannot follow ([`crate::sim::feasibility`])
+    /// instead of refusing them.
+    pub allow_infeasible: bool,
+}
+
+/// The scenario fields on which a reference's feasibility depends: the path (and the seed a
+/// random path draws from), the vehicle and its mismatch, the wind, the limits and the horizon.
+const FEASIBILITY_FIELDS: &[&str] = &[
+    "reference",
+    "vehicle",
+    "mismatch",
+    "wind",
+    "limits",
+    "run",
+    "seed",
+];
+
+/// Whether a sweep's drawn fields can change whether its samples' references are feasible.
+fn feasibility_varies(spec: &SweepSpec) -> bool {
+    spec.parameters.iter().any(|p| {
+        FEASIBILITY_FIELDS.iter().any(|f| {
+            p.path == *f
+                || p.path
+                    .strip_prefix(f)
+                    .is_some_and(|rest| rest.starts_with('.') || rest.starts_with('['))
+        })
+    })
 }
 
 /// A fingerprint of the sweep: its file and its base scenario (shards of different sweeps do not
@@ -249,6 +276,20 @@ pub fn run(spec: &SweepSpec, opts: RunOptions<'_>) -> Result<Results, SweepError
             write_kept_file(&dir.join(&weights), text.as_bytes())?;
         }
     }
+    // Feasibility: when no drawn field can change it, the first sample's check holds for every
+    // sample and an infeasible sweep is refused before anything runs; otherwise each sample is
+    // checked and one that is infeasible is a failed row that says so.
+    let check_each = !opts.allow_infeasible && feasibility_varies(spec);
+    if !opts.allow_infeasible && !check_each && count > 0 {
+        let first = sampler.sample(index_of(0), &columns)?;
+        if let Err(e) = crate::sim::feasibility::check_reference(&first.scenario) {
+            return Err(SweepError::Invalid {
+                field: "reference".into(),
+                value: first.scenario.name.clone(),
+                reason: format!("{e} in every sample; --allow-infeasible flies them anyway"),
+            });
+        }
+    }
     let threads = opts.threads.max(1).min(count.max(1) as usize);
     let next = AtomicU64::new(0);
     let limit = opts.stop_after.map_or(count, |k| k.min(count));
@@ -276,7 +317,7 @@ pub fn run(spec: &SweepSpec, opts: RunOptions<'_>) -> Result<Results, SweepError
                     let indices: Vec<u64> =
                         (p..(p + LANES as u64).min(limit)).map(index_of).collect();
                     let rows = std::panic::catch_unwind(AssertUnwindSafe(|| {
-                        sample_rows(sampler, columns, &indices, stop, tables)
+                        sample_rows(sampler, columns, &indices, stop, tables, check_each)
                     }))
                     .unwrap_or_else(|_| {
                         // Which sample panicked: each alone.
@@ -284,9 +325,16 @@ pub fn run(spec: &SweepSpec, opts: RunOptions<'_>) -> Result<Results, SweepError
                             .iter()
                             .map(|index| {
                                 std::panic::catch_unwind(AssertUnwindSafe(|| {
-                                    sample_rows(sampler, columns, &[*index], stop, tables)
-                                        .pop()
-                                        .flatten()
+                                    sample_rows(
+                                        sampler,
+                                        columns,
+                                        &[*index],
+                                        stop,
+                                        tables,
+                                        check_each,
+                                    )
+                                    .pop()
+                                    .flatten()
                                 }))
                                 .unwrap_or_else(|_| {
                                     Some(failed_row(
@@ -368,24 +416,37 @@ fn failed_row(index: u64, n_values: usize, t: f64, why: String) -> SampleRow {
 }
 
 /// Draws and flies the samples `indices` (together where they can share lanes); `None` for a
-/// sample the sweep stopped while it ran.
+/// sample the sweep stopped while it ran. With `check_feasible`, a sample whose reference its
+/// vehicle cannot follow is not flown: its row fails with the reason.
 fn sample_rows(
     sampler: &Sampler<'_>,
     columns: &[(String, super::spec::ColumnKind)],
     indices: &[u64],
     stop: &AtomicBool,
     tables: &TableCache,
+    check_feasible: bool,
 ) -> Vec<Option<SampleRow>> {
     let mut rows: Vec<Option<SampleRow>> = Vec::new();
     let mut drawn_samples = Vec::new();
     for &index in indices {
         match sampler.sample(index, columns) {
             Ok(d) => {
+                let infeasible = check_feasible
+                    .then(|| crate::sim::feasibility::check_reference(&d.scenario).err())
+                    .flatten();
                 let mut row = failed_row(index, 0, 0.0, String::new());
                 row.group = d.group.clone();
                 row.values = d.values.clone();
                 rows.push(Some(row));
-                drawn_samples.push((rows.len() - 1, d));
+                match infeasible {
+                    // Not flown: the row stays failed at t = 0, saying why.
+                    Some(e) => {
+                        if let Some(Some(row)) = rows.last_mut() {
+                            row.failure = Some(format!("infeasible: {e}"));
+                        }
+                    }
+                    None => drawn_samples.push((rows.len() - 1, d)),
+                }
             }
             Err(e) => rows.push(Some(failed_row(
                 index,

@@ -255,6 +255,109 @@ test('every built-in scenario gives the native metrics, bit for bit', { timeout:
   }
 });
 
+/** Drags with the left button from `from` to `to` (CSS pixels relative to the canvas), a frame a step. */
+async function dragOnCanvas(page, from, to, steps = 8) {
+  const canvas = await page.locator('#quadsim_canvas').boundingBox();
+  const at = (p) => [canvas.x + p.x, canvas.y + p.y];
+  await page.mouse.move(...at(from));
+  await waitFrames(page, 1);
+  await page.mouse.down();
+  await waitFrames(page, 1);
+  for (let k = 1; k <= steps; k += 1) {
+    await page.mouse.move(...at({ x: from.x + ((to.x - from.x) * k) / steps, y: from.y + ((to.y - from.y) * k) / steps }));
+    await waitFrames(page, 1);
+  }
+  await page.mouse.up();
+  await waitFrames(page, 2);
+}
+
+/** The value of `points = [...]` in a scenario's TOML (one line or several). */
+function pointsLine(toml) {
+  const start = toml.search(/^points\s*=/m);
+  if (start < 0) return undefined;
+  let depth = 0;
+  for (let i = toml.indexOf('[', start); i < toml.length; i += 1) {
+    if (toml[i] === '[') depth += 1;
+    if (toml[i] === ']' && --depth === 0) return toml.slice(start, i + 1);
+  }
+  return undefined;
+}
+
+// The preset picker and a waypoint dragged in the 3D view, as a user does it: the link then
+// carries both, and the native run of that link gives the page's metrics, bit for bit.
+test('the preset picker and a dragged waypoint go into the link, which flies the same bits natively', { timeout: 2 * LONG }, async () => {
+  const toml = [
+    'name = "web-test-waypoints"',
+    'seed = 7',
+    '',
+    '[vehicle]',
+    'preset = "paper"',
+    '',
+    '[initial]',
+    'position = [0.0, 0.0, 1.0]',
+    '',
+    '[reference]',
+    'kind = "waypoints"',
+    'points = [[0, 0, 1], [1, 0, 1], [1, 1, 1.25], [0, 1, 1], [0, 0, 1]]',
+    'speed = 0.5',
+    '',
+    '[disturbance]',
+    'kind = "none"',
+    '',
+    '[controller]',
+    'kind = "se3"',
+    '',
+    '[run]',
+    'duration = 3.0',
+    'steady_window_start = 1.5',
+    '',
+  ].join('\n');
+  let final;
+  await withPage(linkForScenario(server.url, toml), async (page) => {
+    await page.setViewportSize({ width: 1280, height: 800 });
+    let s = await waitForState(page, (s) => s.frame > 2 && s.controls.tuning.vehicle);
+    assert.equal(s.error, null);
+    const pointsBefore = pointsLine(scenarioFromLink(s.link));
+    assert.ok(pointsBefore, 'the link has the waypoints');
+    // The tuning panel's vehicle section, its preset box, and the Crazyflie in it.
+    await clickRect(page, s.controls.tuning.vehicle);
+    s = await waitForState(page, (s) => s.controls.tuning['vehicle.preset']);
+    await clickRect(page, s.controls.tuning['vehicle.preset']);
+    s = await waitForState(page, (s) => s.controls.tuning['vehicle.preset=crazyflie-2.1']);
+    await clickRect(page, s.controls.tuning['vehicle.preset=crazyflie-2.1']);
+    s = await waitForState(page, (s) => s.pending_reset.some((f) => f.startsWith('vehicle')));
+    // Waypoint 2's marker, dragged 40 px to the right: the waypoint moves and the path re-solves.
+    s = await waitForState(page, (s) => s.controls.waypoint_markers.length === 5 && s.controls.waypoint_markers[1]);
+    const from = s.controls.waypoint_markers[1];
+    const v = s.controls.view_3d;
+    assert.ok(from.x > v.x && from.x < v.x + v.w && from.y > v.y && from.y < v.y + v.h, `marker in the view: ${JSON.stringify(from)}`);
+    await dragOnCanvas(page, from, { x: from.x + 40, y: from.y });
+    s = await waitForState(page, (s, before) => s.link.includes('s=v1.') && s.link !== before, s.link);
+    const pointsAfter = pointsLine(scenarioFromLink(s.link));
+    assert.notEqual(pointsAfter, pointsBefore, 'the dragged waypoint is in the link');
+    // Reset: the run starts again on the Crazyflie through the moved waypoint, and ends.
+    await clickControl(page, 'reset');
+    s = await waitForState(page, (s) => s.pending_reset.length === 0 && s.t < 1.0);
+    // A run that had ended stays paused after the reset: play it.
+    if (!s.running) await clickControl(page, 'play_pause');
+    final = await waitForState(page, (s) => s.running === false && s.t >= 3.0 - 1e-9, null, 90_000);
+    assert.equal(final.error, null);
+    const flown = scenarioFromLink(final.link);
+    assert.match(flown, /preset = "crazyflie-2\.1"/);
+    assert.equal(pointsLine(flown), pointsAfter);
+  });
+  if (process.env.QUADSIM_BIN) {
+    const dir = fs.mkdtempSync(path.join(os.tmpdir(), 'quadsim-native-'));
+    const out = path.join(dir, 'metrics.json');
+    execFileSync(process.env.QUADSIM_BIN, ['run', '--quiet', '--url', final.link, '--metrics', out]);
+    const native = JSON.parse(fs.readFileSync(out, 'utf8'));
+    fs.rmSync(dir, { recursive: true, force: true });
+    for (const [name, value] of Object.entries(native)) {
+      assert.deepStrictEqual(final.metrics[name], value, `metric ${name}: web vs native`);
+    }
+  }
+});
+
 test('copy link puts the running scenario on the clipboard', { timeout: LONG }, async () => {
   await browser.context.grantPermissions(['clipboard-read', 'clipboard-write'], { origin: server.url });
   await withPage(`${server.url}?webgl`, async (page) => {

@@ -521,6 +521,25 @@ fn tracking_variant(changes: &[(&str, f64)]) -> Scenario {
     s
 }
 
+/// The tracking run on the path of the built-in `name` (its reference only: the paper's vehicle).
+fn with_reference_of(name: &str) -> Scenario {
+    let mut s = tracking_variant(&[]);
+    s.reference = Scenario::builtin(name).expect("built-in").reference.clone();
+    s
+}
+
+/// The tracking run on a reference of kind `kind` at its defaults (`file`: the shipped
+/// `builtin:figure-eight` CSV; `primitive`: random motion primitives drawn from `seed`).
+fn with_reference_kind(kind: &str, seed: f64) -> Scenario {
+    let mut s = tracking_variant(&[("seed", seed)]);
+    s.set(
+        "reference.kind",
+        quadsim::settings::Value::Text(kind.into()),
+    )
+    .expect("a reference kind");
+    s
+}
+
 /// Up to four samples fly in the lanes of one batch, and each lane gives the bits its sample
 /// gives alone, whatever differs between them (the plant's mass, the observers' gain, the filter,
 /// the seed, the start): the metrics, the time, the final state. A lane whose sample breaks a
@@ -550,6 +569,14 @@ fn samples_in_lanes_fly_the_bits_they_fly_alone() {
             // Fails within the first second: 5 cm of position error allowed.
             tracking_variant(&[("limits.max_position_error", 0.05)]),
             tracking_variant(&[("mismatch.inertia", 1.3), ("mismatch.k_t", 0.9)]),
+        ],
+        // The other reference kinds: a minimum-snap waypoint path, a planner's CSV through its
+        // spline, and random motion primitives drawn from the seed (two seeds).
+        vec![
+            with_reference_of("crazyflie-waypoints"),
+            with_reference_kind("file", 7.0),
+            with_reference_kind("primitive", 3.0),
+            with_reference_kind("primitive", 4.0),
         ],
     ];
     for scenarios in batches {
@@ -584,6 +611,11 @@ fn samples_in_lanes_fly_the_bits_they_fly_alone() {
             sims.iter().filter(|s| s.failure().is_some()).count() == usize::from(sims.len() == 3),
             "exactly the sample with the tight limit fails"
         );
+        assert!(
+            sims.iter()
+                .all(|s| s.failure().is_some() || s.time() == s.scenario().run.duration),
+            "every sample but the failing one reached its horizon"
+        );
     }
 }
 
@@ -596,11 +628,16 @@ fn samples_that_cannot_share_lanes_are_refused() {
         sim.set_sweep_mode(true);
         sim
     };
+    // The vehicle presets: another frame or rotor curve, and a motor lag, are not written over
+    // the lanes' number type.
     for name in [
         "paper-learning",
         "noisy-sensors",
         "windy-helix",
         "pd-baseline",
+        "crazyflie-waypoints",
+        "hummingbird-waypoints",
+        "px4-sih-waypoints",
     ] {
         let s = Scenario::builtin(name).expect("built-in");
         assert!(sweep_sim(&s).lane_law().is_none(), "{name}");

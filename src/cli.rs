@@ -240,6 +240,10 @@ pub struct SweepArgs {
     /// else each such sample as a failed row
     #[arg(long)]
     pub allow_infeasible: bool,
+    /// Continue an interrupted sweep (Ctrl-C, `kill -9`, a reboot) in its results folder: only the
+    /// samples it lacks fly, and the folder ends as one uninterrupted run writes it
+    #[arg(long)]
+    pub resume: bool,
     /// No progress bar and no summary.
     #[arg(long, short)]
     pub quiet: bool,
@@ -1185,6 +1189,7 @@ fn bench_sweep(args: &BenchArgs) -> Result<(), CliError> {
                     out_dir: None,
                     progress: &mut |_| {},
                     allow_infeasible: false,
+                    resume: None,
                 },
             )?;
             best = best.min(start.elapsed().as_secs_f64());
@@ -1312,6 +1317,22 @@ fn sweep(args: &SweepArgs) -> Result<(), CliError> {
         pb.set_position(p.done);
         pb.set_message(format!("failed {}", p.failed));
     };
+    // Resuming: what the folder's last checkpoint holds (a run killed before its first
+    // checkpoint left none, and starts from the beginning).
+    let resume = if args.resume {
+        if !out.is_dir() {
+            return Err(CliError::input(format!(
+                "--resume: {} is not a results folder (run the sweep without --resume first)",
+                out.display()
+            )));
+        }
+        out.join(sweep::results::META_FILE)
+            .is_file()
+            .then(|| sweep::results::Results::read_from(&out))
+            .transpose()?
+    } else {
+        None
+    };
     let results = sweep::run(
         &spec,
         sweep::RunOptions {
@@ -1322,6 +1343,7 @@ fn sweep(args: &SweepArgs) -> Result<(), CliError> {
             out_dir: Some(&out),
             progress: &mut progress,
             allow_infeasible: args.allow_infeasible,
+            resume,
         },
     )?;
     pb.finish_and_clear();

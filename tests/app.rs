@@ -1352,6 +1352,7 @@ mismatch.mass = { scale = { uniform = [0.8, 1.2] } }
             out_dir: Some(&dir),
             progress: &mut |_: Progress| {},
             allow_infeasible: false,
+            resume: None,
         },
     )
     .expect("the sweep runs");

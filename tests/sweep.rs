@@ -63,6 +63,7 @@ fn run(
             out_dir: out,
             progress: &mut progress,
             allow_infeasible: false,
+            resume: None,
         },
     )
     .expect("the sweep runs")
@@ -983,6 +984,7 @@ fn run_allowing(spec: &SweepSpec, allow_infeasible: bool) -> Result<Results, Str
             out_dir: None,
             progress: &mut progress,
             allow_infeasible,
+            resume: None,
         },
     )
     .map_err(|e| e.to_string())
@@ -1052,4 +1054,96 @@ fn a_sweep_whose_every_sample_is_infeasible_is_refused_before_it_runs() {
     assert!(e.contains("--allow-infeasible"), "{e}");
     let allowed = run_allowing(&s, true).expect("flown when allowed");
     assert_eq!(allowed.rows.len(), 4);
+}
+
+/// A sweep of about 5 s on two cores (2400 runs of 4 s): long enough to be killed between its
+/// checkpoints (every 2 s).
+const LONG_SWEEP: &str = r#"
+name = "resume"
+base = "paper-tracking"
+seed = 3
+samples = 1200
+
+[per_sample]
+seed = true
+
+[parameters]
+run.duration = 4.0
+run.steady_window_start = 2.0
+controller.kind = { list = ["adp", "pd"] }
+mismatch.mass = { scale = { uniform = [0.8, 1.2] } }
+"#;
+
+/// The files of a results folder that say what the sweep found.
+const RESULT_FILES: [&str; 6] = [
+    "results.csv",
+    "results.parquet",
+    "summary.json",
+    "sweep.json",
+    "sweep.toml",
+    "base.toml",
+];
+
+#[test]
+fn a_sweep_killed_at_a_random_moment_resumes_to_the_uninterrupted_bytes() {
+    let dir = temp_dir("resume");
+    let file = dir.join("resume.toml");
+    std::fs::write(&file, LONG_SWEEP).unwrap();
+    let bin = env!("CARGO_BIN_EXE_quadsim");
+    let sweep = |out: &Path, extra: &[&str]| {
+        let mut c = Command::new(bin);
+        c.arg("sweep")
+            .arg(&file)
+            .arg("--out")
+            .arg(out)
+            .args(["--no-figures", "--quiet", "--threads", "2"])
+            .args(extra);
+        c
+    };
+    let full = dir.join("full");
+    let started = std::time::Instant::now();
+    assert!(sweep(&full, &[]).status().unwrap().success());
+    let whole = started.elapsed();
+    // kill -9 (SIGKILL) at a moment between 40 % and 90 % of the uninterrupted run's time, drawn
+    // from the clock: no signal handler runs, only the atomic checkpoints are left.
+    let nanos = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap()
+        .subsec_nanos();
+    let fraction = 0.4 + 0.5 * f64::from(nanos % 1000) / 1000.0;
+    let part = dir.join("part");
+    let mut child = sweep(&part, &[]).spawn().unwrap();
+    std::thread::sleep(whole.mul_f64(fraction));
+    child.kill().unwrap();
+    let killed = child.wait().unwrap();
+    let kept = std::fs::read_to_string(part.join("results.csv"))
+        .map_or(0, |t| t.lines().count().saturating_sub(1));
+    eprintln!(
+        "killed at {:.0} % of {whole:?} ({killed}): {kept} rows kept",
+        100.0 * fraction
+    );
+    assert!(sweep(&part, &["--resume"]).status().unwrap().success());
+    for f in RESULT_FILES {
+        assert!(
+            read(&full, f) == read(&part, f),
+            "{f} differs after --resume"
+        );
+    }
+    // Resuming a finished folder changes nothing; another sweep's folder is refused.
+    assert!(sweep(&part, &["--resume"]).status().unwrap().success());
+    assert!(read(&full, "results.csv") == read(&part, "results.csv"));
+    let other = dir.join("other.toml");
+    std::fs::write(&other, LONG_SWEEP.replace("seed = 3", "seed = 4")).unwrap();
+    let out = Command::new(bin)
+        .arg("sweep")
+        .arg(&other)
+        .arg("--out")
+        .arg(&part)
+        .args(["--no-figures", "--quiet", "--resume"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let text = String::from_utf8_lossy(&out.stderr);
+    assert!(text.contains("another sweep's results"), "{text}");
+    let _ = std::fs::remove_dir_all(&dir);
 }

@@ -359,6 +359,7 @@ def sweep(
     out_dir=None,
     progress=False,
     allow_infeasible: bool = False,
+    resume: bool = False,
 ) -> SweepResults:
     """Runs a sweep as ``quadsim sweep`` does, with the GIL released, on ``threads`` threads
     (default: every core).
@@ -377,6 +378,10 @@ def sweep(
     Samples whose reference their vehicle cannot follow are refused, as ``quadsim sweep`` refuses
     them: the whole sweep with :class:`ScenarioError` when no drawn field changes that, else
     each such sample as a failed row. ``allow_infeasible=True`` flies them.
+
+    ``resume=True`` continues an interrupted sweep in ``out_dir`` (Ctrl-C, a killed process, a
+    reboot): the samples it holds are kept, only the others fly, and the folder ends as one
+    uninterrupted run writes it.
     """
     report = _stderr_progress() if progress is True else (progress or None)
     try:
@@ -387,6 +392,7 @@ def sweep(
             None if out_dir is None else str(out_dir),
             report,
             bool(allow_infeasible),
+            bool(resume),
         )
     finally:
         if progress is True:

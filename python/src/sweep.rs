@@ -204,12 +204,15 @@ fn load_spec(source: &Bound<'_, PyAny>) -> PyResult<SweepSpec> {
 
 /// `_sweep(source, threads, shard, out_dir, progress, allow_infeasible)`: runs the sweep (or
 /// shard `"K/N"` or `(K, N)`) on `threads` threads (None: every core) without the GIL; samples
-/// whose reference their vehicle cannot follow are refused unless `allow_infeasible`. The calling thread waits,
+/// whose reference their vehicle cannot follow are refused unless `allow_infeasible`; with
+/// `resume`, the samples `out_dir` already holds are kept and only the others fly. The calling thread waits,
 /// calling `progress(done, failed, total)` (when given) as samples finish and checking for
 /// signals: Ctrl-C (KeyboardInterrupt) or any exception from `progress` stops the sweep (no new
 /// sample starts), the results folder keeps every finished sample, and the exception is raised.
 #[pyfunction]
-#[pyo3(signature = (source, threads = None, shard = None, out_dir = None, progress = None, allow_infeasible = false))]
+#[pyo3(signature = (source, threads = None, shard = None, out_dir = None, progress = None, allow_infeasible = false, resume = false))]
+// Python's keyword arguments, one Rust argument each.
+#[allow(clippy::too_many_arguments)]
 pub fn _sweep(
     py: Python<'_>,
     source: &Bound<'_, PyAny>,
@@ -218,8 +221,26 @@ pub fn _sweep(
     out_dir: Option<PathBuf>,
     progress: Option<Bound<'_, PyAny>>,
     allow_infeasible: bool,
+    resume: bool,
 ) -> PyResult<PySweepResults> {
     let spec = load_spec(source)?;
+    // Resuming: the folder's last checkpoint (none if the run was stopped before its first).
+    let earlier = match (&out_dir, resume) {
+        (_, false) => None,
+        (None, true) => {
+            return Err(pyo3::exceptions::PyValueError::new_err(
+                "resume=True: needs out_dir, the folder of the interrupted sweep",
+            ));
+        }
+        (Some(dir), true) => {
+            let meta = dir.join(quadsim::sweep::results::META_FILE);
+            if meta.is_file() {
+                Some(Results::read_from(dir).map_err(|e| scenario_error(py, &e))?)
+            } else {
+                None
+            }
+        }
+    };
     let shard = match shard {
         None => None,
         Some(s) => {
@@ -272,6 +293,7 @@ pub fn _sweep(
                     out_dir,
                     progress: &mut report,
                     allow_infeasible,
+                    resume: earlier,
                 },
             )
         });

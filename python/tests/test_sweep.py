@@ -163,3 +163,36 @@ def test_ctrl_c_stops_the_sweep_and_keeps_the_finished_samples(tmp_path):
     with pytest.raises(KeyboardInterrupt):
         quadsim.sweep(LONG_SWEEP, threads=1, out_dir=out, progress=progress)
     _interrupted_folder_is_valid(out, 2000)
+
+
+def test_a_stopped_sweep_resumes_to_the_uninterrupted_results(tmp_path):
+    spec = """
+name = "py-resume"
+base = "paper-tracking"
+seed = 3
+samples = 12
+
+[per_sample]
+seed = true
+
+[parameters]
+run.duration = 2.0
+run.steady_window_start = 1.0
+mismatch.mass = { scale = { uniform = [0.8, 1.2] } }
+"""
+    full = tmp_path / "full"
+    whole = quadsim.sweep(spec, out_dir=full)
+    part = tmp_path / "part"
+
+    def stop(done, failed, total):
+        if done >= 5:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        quadsim.sweep(spec, out_dir=part, threads=1, progress=stop)
+    resumed = quadsim.sweep(spec, out_dir=part, resume=True)
+    assert list(resumed["steady_rms"]) == list(whole["steady_rms"])
+    for name in ["results.csv", "results.parquet", "summary.json", "sweep.json"]:
+        assert (full / name).read_bytes() == (part / name).read_bytes(), name
+    with pytest.raises(ValueError):
+        quadsim.sweep(spec, resume=True)

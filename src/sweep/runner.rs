@@ -162,6 +162,10 @@ pub struct RunOptions<'a> {
     /// Fly samples whose reference the vehicle cannot follow ([`crate::sim::feasibility`])
     /// instead of refusing them.
     pub allow_infeasible: bool,
+    /// The results of an earlier, interrupted run of this sweep (or shard), read back from its
+    /// folder: their samples are kept as they are and only the others fly, so the end is what
+    /// one uninterrupted run gives (`quadsim sweep --resume`).
+    pub resume: Option<Results>,
 }
 
 /// The scenario fields on which a reference's feasibility depends: the path (and the seed a
@@ -290,20 +294,54 @@ pub fn run(spec: &SweepSpec, opts: RunOptions<'_>) -> Result<Results, SweepError
             });
         }
     }
-    let threads = opts.threads.max(1).min(count.max(1) as usize);
+    // Resuming: the earlier rows stay, and only the samples they lack fly.
+    let mut rows: Vec<SampleRow> = Vec::new();
+    let mut failed = 0u64;
+    if let Some(earlier) = opts.resume {
+        let m = &earlier.meta;
+        let this = meta(0, 0, false);
+        if m.fingerprint != this.fingerprint || m.total != total || m.shard != this.shard {
+            return Err(SweepError::Invalid {
+                field: "--resume".into(),
+                value: m.name.clone(),
+                reason: format!(
+                    "the results folder holds another sweep's results (or another shard's):                      {} of {} samples{}, fingerprint {}; this is {} of {} samples{}, fingerprint                      {}",
+                    m.name,
+                    m.total,
+                    m.shard
+                        .map_or(String::new(), |s| format!(", shard {}/{}", s.k, s.n)),
+                    m.fingerprint,
+                    this.name,
+                    this.total,
+                    this.shard
+                        .map_or(String::new(), |s| format!(", shard {}/{}", s.k, s.n)),
+                    this.fingerprint
+                ),
+            });
+        }
+        for row in earlier.rows {
+            failed += u64::from(row.failure.is_some());
+            rows.push(row);
+        }
+    }
+    let kept: std::collections::BTreeSet<u64> = rows.iter().map(|r| r.index).collect();
+    let todo: Vec<u64> = (0..count)
+        .map(&index_of)
+        .filter(|i| !kept.contains(i))
+        .collect();
+    let threads = opts.threads.max(1).min(todo.len().max(1));
     let next = AtomicU64::new(0);
-    let limit = opts.stop_after.map_or(count, |k| k.min(count));
+    let left = todo.len() as u64;
+    let limit = opts.stop_after.map_or(left, |k| k.min(left));
     let stop = opts.stop;
     let (tx, rx) = mpsc::channel::<SampleRow>();
     let tables = TableCache::default();
-    let mut rows: Vec<SampleRow> = Vec::new();
-    let mut failed = 0u64;
     let mut write_error = None;
     std::thread::scope(|scope| {
         for _ in 0..threads {
             let tx = tx.clone();
-            let (next, sampler, columns, index_of, tables) =
-                (&next, &sampler, &columns, &index_of, &tables);
+            let (next, sampler, columns, todo, tables) =
+                (&next, &sampler, &columns, &todo, &tables);
             scope.spawn(move || {
                 loop {
                     if stop.load(Ordering::Relaxed) {
@@ -315,7 +353,7 @@ pub fn run(spec: &SweepSpec, opts: RunOptions<'_>) -> Result<Results, SweepError
                         break;
                     }
                     let indices: Vec<u64> =
-                        (p..(p + LANES as u64).min(limit)).map(index_of).collect();
+                        todo[p as usize..(p + LANES as u64).min(limit) as usize].to_vec();
                     let rows = std::panic::catch_unwind(AssertUnwindSafe(|| {
                         sample_rows(sampler, columns, &indices, stop, tables, check_each)
                     }))

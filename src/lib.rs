@@ -8,6 +8,7 @@ pub mod atomic_file;
 pub mod control;
 pub mod disturbance;
 pub mod error;
+pub mod events;
 pub mod export;
 pub mod input_file;
 pub mod math;

@@ -794,6 +794,22 @@ pub fn wrench_from_pwm<T: Real>(vehicle: &impl MassProperties<T>, pwm: &Vector4<
     wrench_of_fractions(vehicle, layout.frame, &f)
 }
 
+/// Eq. 11 with rotor `i`'s thrust and drag torque times `efficiency[i]` (a weakened or failed
+/// rotor, src/events.rs): the wrench of the thrust fractions `f_i efficiency_i`.
+pub fn wrench_from_pwm_with_efficiency(
+    vehicle: &Vehicle,
+    pwm: &Vector4<f64>,
+    efficiency: &Vector4<f64>,
+) -> Wrench {
+    let layout = vehicle.rotors();
+    let f = if layout.is_paper() {
+        *pwm
+    } else {
+        pwm.map(|u| layout.thrust_fraction(u))
+    };
+    wrench_of_fractions(vehicle, layout.frame, &f.component_mul(efficiency))
+}
+
 /// The wrench of the rotors' thrust fractions `f` (thrust K_t f_i, reaction torque K_o f_i).
 #[inline(always)]
 fn wrench_of_fractions<T: Real>(

@@ -169,6 +169,9 @@ pub struct Scenario {
     /// Compound disturbances.
     #[serde(default)]
     pub disturbance: DisturbanceSpec,
+    /// Timed faults and pushes (`[[events]]`, src/events.rs), none by default.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub events: Vec<crate::events::Event>,
     /// The controller: `kind` and its settings.
     #[serde(default)]
     pub controller: ControllerSpec,
@@ -399,6 +402,20 @@ impl Describe for Scenario {
         v.section("disturbance", "Disturbances", &mut |v| {
             self.disturbance.describe(v)
         });
+        v.list(&crate::events::EVENTS, &mut self.events);
+        // An event must happen within the run.
+        for (k, e) in self.events.iter().enumerate() {
+            if e.at() > self.run.duration {
+                v.invalid(
+                    &format!("events[{k}].at"),
+                    &crate::settings::number_text(e.at()),
+                    &format!(
+                        "after the horizon run.duration = {} s: at most the horizon",
+                        crate::settings::number_text(self.run.duration)
+                    ),
+                );
+            }
+        }
         v.section("controller", "Controller", &mut |v| {
             self.controller.describe(v)
         });
@@ -870,6 +887,7 @@ impl Scenario {
             initial: InitialState::default(),
             reference: ReferenceSpec::default(),
             disturbance: DisturbanceSpec::default(),
+            events: Vec::new(),
             controller: ControllerSpec::default(),
             integrator: IntegratorConfig::default(),
             run: RunConfig::default(),
@@ -932,6 +950,24 @@ impl Scenario {
                 format!("[controller] kind = \"{kind}\""),
                 section(&mut s, &crate::control::KIND),
             ));
+        }
+        // Each other kind of event, as an item of the list (`events[i]`).
+        let default_event = crate::events::Event::default();
+        for kind in crate::events::KINDS
+            .iter()
+            .filter(|k| **k != default_event.kind())
+        {
+            let mut s = base.clone();
+            s.events = vec![crate::events::Event::of_kind(kind, 0.0)];
+            let entries = settings::entries(&mut s)
+                .into_iter()
+                .filter_map(|mut e| {
+                    let rest = e.path.strip_prefix("events[0].")?.to_string();
+                    e.path = format!("events[i].{rest}");
+                    Some(e)
+                })
+                .collect();
+            blocks.push((format!("[[events]] kind = \"{kind}\""), entries));
         }
         settings::markdown_table(&blocks)
     }

@@ -30,7 +30,14 @@ const LAYERS: &[&[&str]] = &[
     &["registry"],
     // The plant and the plug-ins.
     &["model"],
-    &["reference", "disturbance", "mismatch", "sensors", "wind"],
+    &[
+        "reference",
+        "disturbance",
+        "mismatch",
+        "sensors",
+        "wind",
+        "events",
+    ],
     &["control"],
     // A scenario gathers them; the simulation flies it.
     &["scenario"],

@@ -159,6 +159,9 @@ pub struct Simulation {
     record_thinning: u64,
     hold_every: Option<u64>,
     held_pwm: Vector4<f64>,
+    /// The scenario's events (`None`: none), and what they do during the current step.
+    events: Option<crate::events::EventSchedule>,
+    event_now: crate::events::EventState,
     recording: Recording,
     latest: Sample,
     metrics: MetricsAccumulator,
@@ -259,6 +262,9 @@ impl Simulation {
             steps: 0,
             epoch: (0.0, 0),
             dt,
+            events: crate::events::EventSchedule::new(&scenario.events, dt),
+            event_now: crate::events::EventSchedule::new(&scenario.events, dt)
+                .map_or_else(Default::default, |e| e.state_at(0.0)),
             record_every,
             record_thinning: 1,
             hold_every,
@@ -497,6 +503,7 @@ impl Simulation {
         self.vehicle = scenario.plant();
         self.reference = scenario.flown_reference()?;
         self.disturbance = scenario.disturbance.clone();
+        self.events = crate::events::EventSchedule::new(&scenario.events, self.dt);
         if scenario.integrator.dt != self.dt {
             // Time goes on from now with the new step.
             self.epoch = (self.t, self.steps);
@@ -556,7 +563,7 @@ impl Simulation {
         telemetry: bool,
         residuals: bool,
     ) -> (PlantState, Vector3<f64>, Vector3<f64>, ReferenceSample) {
-        let (r, mut d_p, d_a) = self.exogenous(t);
+        let (r, mut d_p, mut d_a) = self.exogenous(t);
         // Wind and quadratic drag act through the air-relative velocity: a force that depends on
         // the state, added to the compound disturbance the plant feels (and the recorder keeps).
         if let Some(wind) = &self.wind {
@@ -565,6 +572,11 @@ impl Simulation {
             if telemetry {
                 self.wind_now = wind;
             }
+        }
+        // A push adds to the compound disturbance, as the wind's force does.
+        if self.events.is_some() {
+            d_p += self.event_now.force;
+            d_a += self.event_now.torque;
         }
         let actuator = Actuator {
             vehicle: &self.vehicle,
@@ -593,14 +605,22 @@ impl Simulation {
                 self.out.actuation = actuator.apply(pwm);
             }
         }
-        let body_dot = rigid_body_derivative_trig(
-            &self.vehicle,
-            &x.body,
-            &trig,
-            &self.out.actuation.wrench,
-            &d_p,
-            &d_a,
-        );
+        // A weakened rotor: the plant feels its share of the wrench scaled; the controller's
+        // actuation (its observers' applied wrench) stays what the command gives.
+        let faulted;
+        let wrench = match &self.event_now.efficiency {
+            Some(e) => {
+                faulted = crate::model::wrench_from_pwm_with_efficiency(
+                    &self.vehicle,
+                    &self.out.actuation.pwm,
+                    e,
+                );
+                &faulted
+            }
+            None => &self.out.actuation.wrench,
+        };
+        let body_dot =
+            rigid_body_derivative_trig(&self.vehicle, &x.body, &trig, wrench, &d_p, &d_a);
         let motors_dot = match self.vehicle.motor_bandwidth {
             Some(bw) => {
                 let (clamped, _) = crate::model::saturate_pwm(&self.out.pwm_cmd);
@@ -736,10 +756,18 @@ impl Simulation {
             s.probing = self.channels.probing.then_some(tel.probing);
             s.wind = self.channels.wind.then(|| self.wind_now.into());
             s.pwm_cmd = o.pwm_cmd.into();
-            s.thrust = o.actuation.wrench.thrust;
-            s.torque = o.actuation.wrench.torque.into();
-            s.force_world =
-                resultant_force_world(&self.vehicle, trig, o.actuation.wrench.thrust).into();
+            // The wrench the plant felt: with a weakened rotor, not what the command gives.
+            let wrench = match &self.event_now.efficiency {
+                Some(e) => crate::model::wrench_from_pwm_with_efficiency(
+                    &self.vehicle,
+                    &o.actuation.pwm,
+                    e,
+                ),
+                None => o.actuation.wrench,
+            };
+            s.thrust = wrench.thrust;
+            s.torque = wrench.torque.into();
+            s.force_world = resultant_force_world(&self.vehicle, trig, wrench.thrust).into();
         }
     }
 
@@ -758,6 +786,11 @@ impl Simulation {
         if let Some(wind) = &mut self.wind {
             wind.begin_step(t, h);
         }
+        // The events of this step, held over its four stages.
+        self.event_now = self
+            .events
+            .as_ref()
+            .map_or_else(Default::default, |e| e.state_at(t));
 
         let sampled = self
             .hold_every

@@ -278,3 +278,22 @@ def test_a_path_too_fast_for_the_vehicle_is_refused_naming_time_and_limit(cli, t
     out = subprocess.run([cli, "run", "--quiet", str(path)], capture_output=True, text=True)
     assert out.returncode != 0, out.stderr
     assert e.value.args[0].split(";")[0].split(": ", 1)[1] in out.stderr, out.stderr
+
+
+def test_events_are_reached_through_scenario_paths_and_change_the_run():
+    s = quadsim.Scenario("paper-tracking")
+    s["run.steady_window_start"] = 2.0
+    s["run.duration"] = 4.0
+    calm, _ = quadsim.run(s)
+    text = s.to_toml() + '\n[[events]]\nkind = "rotor"\nat = 1.0\nrotor = 2\nefficiency = 0.5\n'
+    s = quadsim.Scenario(text)
+    assert s["events[0].kind"] == "rotor" and s["events[0].efficiency"] == 0.5
+    s["events[0].efficiency"] = 0.6
+    with pytest.raises(quadsim.ScenarioError) as e:
+        s["events[0].rotor"] = 5
+    assert e.value.path == "events[0].rotor"
+    weakened, _ = quadsim.run(s)
+    assert weakened["position_rms_steady"] != calm["position_rms_steady"]
+    # Parsed again from its TOML, it flies the same bits.
+    again, _ = quadsim.run(quadsim.Scenario(s.to_toml()))
+    assert again == weakened

@@ -77,6 +77,9 @@ pub enum Command {
     Compare(CompareArgs),
     /// Time the paper's tracking run and learning phase (release build, one thread).
     Bench(BenchArgs),
+    /// The largest actuation delay (`--quantity delay`) or value of any numeric field
+    /// (`--field PATH`) at which a run still succeeds, for each controller (docs/benchmark.md).
+    Margin(MarginArgs),
     /// Run a Monte-Carlo or grid study of a sweep file on every core (docs/sweep.md); `sweep
     /// merge DIR...` joins the results of its shards.
     Sweep(SweepArgs),
@@ -185,6 +188,38 @@ pub struct CompareArgs {
     /// scenario and controller, the table of docs/paper.md §11).
     #[arg(long, requires = "controllers")]
     pub markdown: bool,
+}
+
+/// `quadsim margin`.
+#[derive(Args, Debug)]
+pub struct MarginArgs {
+    /// Scenario file (TOML) or built-in scenario name (default: paper-tracking).
+    pub scenario: Option<String>,
+    /// The quantity to search: `delay` (the actuation delay, 0 to 0.5 s in 10 ms rungs, bisected
+    /// to one step).
+    #[arg(long, conflicts_with = "field", value_parser = ["delay"])]
+    pub quantity: Option<String>,
+    /// Any numeric field path instead (`events[0].efficiency`, `mismatch.mass`): from its value
+    /// in the scenario towards --to.
+    #[arg(long)]
+    pub field: Option<String>,
+    /// With --field: the far end of the ladder (default: the end of the field's allowed range
+    /// farther from its value).
+    #[arg(long, requires = "field", allow_hyphen_values = true)]
+    pub to: Option<f64>,
+    /// With --field: rungs of the ladder (default 10).
+    #[arg(long, requires = "field")]
+    pub rungs: Option<usize>,
+    /// With --field: the bisection's tolerance (default: a thousandth of the span).
+    #[arg(long, requires = "field")]
+    pub tolerance: Option<f64>,
+    /// The controllers (comma-separated kinds, `KIND+do` / `KIND-do` as `compare` takes them;
+    /// default: the scenario's own).
+    #[arg(long, value_delimiter = ',')]
+    pub controllers: Option<Vec<String>>,
+    /// Print the result as JSON (every trial too) instead of the table.
+    #[arg(long)]
+    pub json: bool,
 }
 
 /// `quadsim figures`.
@@ -314,6 +349,7 @@ pub fn dispatch(cli: Cli) -> Result<(), CliError> {
             None => compare(&a.common),
         },
         Command::Bench(a) => bench(&a),
+        Command::Margin(a) => margin(&a),
         Command::Sweep(a) => sweep(&a),
         #[cfg(feature = "gui")]
         Command::Figures(a) => figures(&a),
@@ -870,60 +906,28 @@ fn compare(common: &CommonArgs) -> Result<(), CliError> {
     Ok(())
 }
 
-/// One controller of `quadsim compare --controllers`: its kind and whether its observers are
-/// forced on or off.
+/// One controller of `quadsim compare --controllers` (checked by
+/// [`quadsim::scenario::parse_controller_label`]).
 struct ControllerChoice {
     /// As typed (`se3+do`): the column's name.
     label: String,
-    kind: String,
-    observers: Option<bool>,
 }
 
 impl ControllerChoice {
     fn parse(text: &str) -> Result<Self, CliError> {
-        use quadsim::control::{CONTROLLER_KINDS, ControllerSpec};
         let label = text.trim().to_string();
-        let (kind, observers) = if let Some(k) = label.strip_suffix("+do") {
-            (k, Some(true))
-        } else if let Some(k) = label.strip_suffix("-do") {
-            (k, Some(false))
-        } else {
-            (label.as_str(), None)
-        };
-        let Some(mut spec) = ControllerSpec::default_of(kind) else {
-            return Err(CliError::input(format!(
-                "--controllers: unknown controller kind \"{kind}\"; known kinds: {} (KIND+do / KIND-do: observers on / off)",
-                CONTROLLER_KINDS.join(", ")
-            )));
-        };
-        if observers.is_some() && spec.observers_mut().is_none() {
-            return Err(CliError::input(format!(
-                "--controllers: controller kind \"{kind}\" has no disturbance observers to switch"
-            )));
-        }
-        Ok(Self {
-            kind: kind.to_string(),
-            label,
-            observers,
-        })
+        quadsim::scenario::parse_controller_label(&label).map_err(|e| match e {
+            quadsim::error::ScenarioError::Invalid { reason, .. } => {
+                CliError::input(format!("--controllers: {reason}"))
+            }
+            other => other.into(),
+        })?;
+        Ok(Self { label })
     }
 
     /// The scenario `base` with this controller.
     fn scenario(&self, base: &Scenario) -> Result<Scenario, CliError> {
-        use quadsim::control::ControllerSpec;
-        let mut s = base.clone();
-        if s.controller.kind_name() != self.kind {
-            s.controller = if self.kind == "adp" {
-                // The paper's controller as the paper flies it: learned weights, frozen.
-                Scenario::builtin("paper-tracking")?.controller
-            } else {
-                ControllerSpec::default_of(&self.kind).expect("checked in parse")
-            };
-        }
-        if let (Some(on), Some(o)) = (self.observers, s.controller.observers_mut()) {
-            o.enabled = on;
-        }
-        Ok(s)
+        Ok(base.with_controller(&self.label)?)
     }
 }
 
@@ -1034,6 +1038,100 @@ fn markdown_row(base: &Scenario, runs: &[ComparisonRun]) -> String {
 
 /// `quadsim compare --controllers a,b,...`: one run per controller, one table (per scenario with
 /// --all-scenarios; one Markdown table with --markdown).
+fn margin(args: &MarginArgs) -> Result<(), CliError> {
+    use quadsim::sweep::margin::{MarginSpec, margins};
+    let common = CommonArgs {
+        scenario: args.scenario.clone(),
+        url: None,
+        csv: None,
+        metrics: None,
+        duration: None,
+        quiet: true,
+        allow_infeasible: true,
+    };
+    let base = load(&common, DEFAULT_SCENARIO)?;
+    let (base, spec) = match (&args.quantity, &args.field) {
+        (Some(_), _) => MarginSpec::delay(&base),
+        (None, Some(field)) => {
+            let spec = MarginSpec::field(&base, field, args.to, args.rungs, args.tolerance)?;
+            (base, spec)
+        }
+        (None, None) => {
+            return Err(CliError::input(
+                "quadsim margin: say what to search: --quantity delay, or --field PATH (a numeric field such as events[0].efficiency)",
+            ));
+        }
+    };
+    let scenarios = match &args.controllers {
+        Some(kinds) => kinds
+            .iter()
+            .map(|k| {
+                let c = ControllerChoice::parse(k)?;
+                Ok((c.label.clone(), c.scenario(&base)?))
+            })
+            .collect::<Result<Vec<_>, CliError>>()?,
+        None => vec![(base.controller.kind_name().to_string(), base.clone())],
+    };
+    let results = margins(&scenarios, &spec);
+    if args.json {
+        let mut map = serde_json::Map::new();
+        for (label, r) in &results {
+            let v = match r {
+                Ok(m) => serde_json::to_value(m).unwrap_or_default(),
+                Err(e) => serde_json::json!({ "error": e.to_string() }),
+            };
+            map.insert(label.clone(), v);
+        }
+        let out = serde_json::json!({
+            "scenario": base.name,
+            "field": spec.field,
+            "from": spec.from,
+            "to": spec.to,
+            "success_rms": base.run.success_rms,
+            "controllers": map,
+        });
+        println!("{}", serde_json::to_string_pretty(&out).unwrap_or_default());
+    } else {
+        println!(
+            "{}: margin along {} from {} towards {} (success: the horizon within the limits, RMS position error below run.success_rms = {} m)",
+            base.name,
+            spec.field,
+            quadsim::settings::number_text(spec.from),
+            quadsim::settings::number_text(spec.to),
+            base.run.success_rms
+        );
+        // As many decimals as the tolerance resolves.
+        let decimals = (-spec.tolerance.log10()).ceil().clamp(0.0, 12.0) as usize;
+        let num = |x: f64| format!("{x:.decimals$}");
+        println!(
+            "{:<12} {:>10} {:>6}  first failure",
+            "controller", "margin", "runs"
+        );
+        for (label, r) in &results {
+            match r {
+                Ok(m) => {
+                    let value = match (m.margin, &m.first_failure) {
+                        (None, _) => "none".to_string(),
+                        (Some(x), None) => format!(">= {}", num(x)),
+                        (Some(x), Some(_)) => num(x),
+                    };
+                    let failure = m.first_failure.as_ref().map_or_else(
+                        || "none up to the far end".to_string(),
+                        |t| format!("{}: {}", num(t.value), t.why.as_deref().unwrap_or("")),
+                    );
+                    println!("{label:<12} {value:>10} {:>6}  {failure}", m.trials.len());
+                }
+                Err(e) => println!("{label:<12} {:>10} {:>6}  {e}", "error", 0),
+            }
+        }
+    }
+    // A controller whose search could not run (an invalid value) is an input error.
+    if let Some((_, Err(e))) = results.iter().find(|(_, r)| r.is_err()) {
+        return Err(CliError::input(e.to_string()));
+    }
+    Ok(())
+}
+
 fn compare_controllers(args: &CompareArgs, kinds: &[String]) -> Result<(), CliError> {
     let common = &args.common;
     let choices = kinds

@@ -7,6 +7,19 @@
 //! - `kind = "push"`: from `at`, for `duration`, a force (world frame, N) and a torque (body
 //!   frame, N·m) on top of the compound disturbance (the recorded `d_p`, `d_a` include them, as
 //!   they include the wind's force).
+//! - `kind = "payload"`: from `at` on, the vehicle carries a point mass `mass` at `offset` (body
+//!   frame, from its own centre of mass): the plant's mass, centre of mass and inertia change
+//!   (parallel-axis theorem) and the rotor arms are measured from the new centre
+//!   ([`crate::model::LoadedBody`]). A later payload event replaces it; `mass = 0` drops it. The
+//!   plant's state is the combined centre of mass while a payload is on: when one is attached or
+//!   dropped the state moves to the new centre with the same motion of the body, so the vehicle
+//!   does not jump.
+//! - `kind = "delay"`: from `at` on, the command reaches the rotors `actuation` seconds after the
+//!   controller gives it, and the controller sees the state of `sensing` seconds ago. Both are
+//!   whole numbers of steps (anything else is refused with the nearest allowed values). With a
+//!   delay the controller is sampled once a step (zero-order hold, its states advanced by Euler)
+//!   and two delay lines hold the commands and the states since t = 0 (before t = 0: the first
+//!   ones), so a delay that starts mid-run applies the command given `actuation` seconds before.
 //!
 //! An event acts from the first integration step that starts at or after `at` and is held over
 //! each step (the four RK4 stages see the same value), so a push whose start and duration are
@@ -17,6 +30,7 @@
 use nalgebra::{Vector3, Vector4};
 use serde::{Deserialize, Serialize};
 
+use crate::model::Payload;
 use crate::settings::{Describe, Range, Setting, Visitor};
 
 /// One timed event.
@@ -45,6 +59,27 @@ pub enum Event {
         #[serde(default)]
         torque: [f64; 3],
     },
+    /// A payload from `at` on (mass 0: none).
+    Payload {
+        /// When it is attached (or dropped, with mass 0), s.
+        at: f64,
+        /// Its mass, kg.
+        mass: f64,
+        /// Where it sits, body frame, from the vehicle's centre of mass, m.
+        #[serde(default)]
+        offset: [f64; 3],
+    },
+    /// Actuation and sensing delays from `at` on.
+    Delay {
+        /// When they begin, s.
+        at: f64,
+        /// How late the command reaches the rotors, s (a whole number of steps).
+        #[serde(default)]
+        actuation: f64,
+        /// How old the state the controller sees is, s (a whole number of steps).
+        #[serde(default)]
+        sensing: f64,
+    },
 }
 
 impl Default for Event {
@@ -59,13 +94,16 @@ impl Default for Event {
 }
 
 /// The kinds' names, as `kind` writes them.
-pub const KINDS: [&str; 2] = ["rotor", "push"];
+pub const KINDS: [&str; 4] = ["rotor", "push", "payload", "delay"];
 
 impl Event {
     /// When it begins, s.
     pub fn at(&self) -> f64 {
         match self {
-            Event::Rotor { at, .. } | Event::Push { at, .. } => *at,
+            Event::Rotor { at, .. }
+            | Event::Push { at, .. }
+            | Event::Payload { at, .. }
+            | Event::Delay { at, .. } => *at,
         }
     }
 
@@ -74,6 +112,8 @@ impl Event {
         match self {
             Event::Rotor { .. } => "rotor",
             Event::Push { .. } => "push",
+            Event::Payload { .. } => "payload",
+            Event::Delay { .. } => "delay",
         }
     }
 
@@ -85,6 +125,16 @@ impl Event {
                 duration: 0.1,
                 force: [0.0; 3],
                 torque: [0.0; 3],
+            },
+            "payload" => Event::Payload {
+                at,
+                mass: 0.0,
+                offset: [0.0; 3],
+            },
+            "delay" => Event::Delay {
+                at,
+                actuation: 0.0,
+                sensing: 0.0,
             },
             _ => Event::Rotor {
                 at,
@@ -99,7 +149,7 @@ impl Event {
 pub const EVENTS: Setting = Setting::new(
     "events",
     "event",
-    "timed faults and pushes the controller is not told about: a rotor's efficiency, a force and torque pulse",
+    "timed faults and pushes the controller is not told about: a rotor's efficiency, a force and torque pulse, a payload, delays",
 );
 
 impl Describe for Event {
@@ -107,7 +157,7 @@ impl Describe for Event {
         const KIND: Setting = Setting::new(
             "kind",
             "kind",
-            "rotor: a rotor's efficiency from `at` on; push: a force and torque for `duration`",
+            "rotor: a rotor's efficiency from `at` on; push: a force and torque for `duration`; payload: a point mass from `at` on (0: dropped); delay: actuation and sensing delays from `at` on",
         );
         const AT: Setting = Setting::new(
             "at",
@@ -137,6 +187,34 @@ impl Describe for Event {
         const TORQUE: Setting = Setting::new("torque", "torque", "the push's torque, body frame")
             .unit("N·m")
             .range(Range::symmetric(1e3));
+        const MASS: Setting = Setting::new(
+            "mass",
+            "mass",
+            "the payload's mass (0: no payload, so a later event drops an earlier one)",
+        )
+        .unit("kg")
+        .range(Range::closed(0.0, 1e3));
+        const OFFSET: Setting = Setting::new(
+            "offset",
+            "offset",
+            "where the payload sits, body frame, from the vehicle's centre of mass",
+        )
+        .unit("m")
+        .range(Range::symmetric(10.0));
+        const ACTUATION: Setting = Setting::new(
+            "actuation",
+            "actuation delay",
+            "how late the command reaches the rotors (a whole number of integrator.dt)",
+        )
+        .unit("s")
+        .range(Range::closed(0.0, 10.0));
+        const SENSING: Setting = Setting::new(
+            "sensing",
+            "sensing delay",
+            "how old the state the controller sees is (a whole number of integrator.dt)",
+        )
+        .unit("s")
+        .range(Range::closed(0.0, 10.0));
         if let Some(kind) = v.choice(&KIND, self.kind(), &KINDS) {
             *self = Event::of_kind(kind, self.at());
         }
@@ -161,7 +239,35 @@ impl Describe for Event {
                 v.numbers(&FORCE, force);
                 v.numbers(&TORQUE, torque);
             }
+            Event::Payload { at, mass, offset } => {
+                v.number(&AT, at);
+                v.number(&MASS, mass);
+                v.numbers(&OFFSET, offset);
+            }
+            Event::Delay {
+                at,
+                actuation,
+                sensing,
+            } => {
+                v.number(&AT, at);
+                v.number(&ACTUATION, actuation);
+                v.number(&SENSING, sensing);
+            }
         }
+    }
+}
+
+/// The number of steps of `dt` in the delay `d`, when it is a whole number of them (to a
+/// millionth of a step); otherwise the two nearest allowed delays.
+pub fn delay_steps(d: f64, dt: f64) -> Result<usize, (f64, f64)> {
+    let n = d / dt;
+    let k = n.round();
+    if (n - k).abs() <= 1e-6 {
+        Ok(k.max(0.0) as usize)
+    } else {
+        // Rounded to a nanosecond, so that 13 × 0.001 reads 0.013.
+        let ns = |x: f64| (x * 1e9).round() / 1e9;
+        Err((ns(n.floor() * dt), ns(n.ceil() * dt)))
     }
 }
 
@@ -174,6 +280,10 @@ pub struct EventState {
     pub force: Vector3<f64>,
     /// The pushes' torque, body frame, N·m.
     pub torque: Vector3<f64>,
+    /// The payload carried, if any.
+    pub payload: Option<Payload>,
+    /// The actuation and sensing delays, in steps.
+    pub delay_steps: (usize, usize),
 }
 
 /// A scenario's events, ready to be looked up by the start of a step.
@@ -184,6 +294,10 @@ pub struct EventSchedule {
     rotors: Vec<(f64, usize, f64)>,
     /// The pushes: start, end, force, torque.
     pushes: Vec<(f64, f64, Vector3<f64>, Vector3<f64>)>,
+    /// The payload events (start, payload), sorted by start.
+    payloads: Vec<(f64, Payload)>,
+    /// The delay events (start, actuation steps, sensing steps), sorted by start.
+    delays: Vec<(f64, usize, usize)>,
     /// A billionth of the step: a step that starts this close to an event's time is its first
     /// (`1000 × 0.001` may round to just below 1.0).
     tolerance: f64,
@@ -197,6 +311,11 @@ impl EventSchedule {
         }
         let mut rotors = Vec::new();
         let mut pushes = Vec::new();
+        let mut payloads = Vec::new();
+        let mut delays = Vec::new();
+        // A delay that is not a whole number of steps is refused by the scenario's validation;
+        // here it rounds.
+        let steps = |d: f64| delay_steps(d, dt).unwrap_or((d / dt).round().max(0.0) as usize);
         for e in events {
             match *e {
                 Event::Rotor {
@@ -215,12 +334,28 @@ impl EventSchedule {
                     Vector3::from(force),
                     Vector3::from(torque),
                 )),
+                Event::Payload { at, mass, offset } => payloads.push((
+                    at,
+                    Payload {
+                        mass,
+                        offset: Vector3::from(offset),
+                    },
+                )),
+                Event::Delay {
+                    at,
+                    actuation,
+                    sensing,
+                } => delays.push((at, steps(actuation), steps(sensing))),
             }
         }
         rotors.sort_by(|a, b| a.0.total_cmp(&b.0));
+        payloads.sort_by(|a, b| a.0.total_cmp(&b.0));
+        delays.sort_by(|a, b| a.0.total_cmp(&b.0));
         Some(Self {
             rotors,
             pushes,
+            payloads,
+            delays,
             tolerance: 1e-9 * dt,
         })
     }
@@ -245,7 +380,26 @@ impl EventSchedule {
                 state.torque += torque;
             }
         }
+        for &(at, p) in &self.payloads {
+            if at > t {
+                break;
+            }
+            state.payload = (p.mass > 0.0).then_some(p);
+        }
+        for &(at, a, s) in &self.delays {
+            if at > t {
+                break;
+            }
+            state.delay_steps = (a, s);
+        }
         state
+    }
+
+    /// The longest actuation and sensing delays of any event, in steps (the delay lines' length).
+    pub fn longest_delays(&self) -> (usize, usize) {
+        self.delays
+            .iter()
+            .fold((0, 0), |(a, s), &(_, da, ds)| (a.max(da), s.max(ds)))
     }
 }
 
@@ -295,5 +449,29 @@ mod tests {
             "five steps of 0.1 s from 1.0 s"
         );
         assert!(EventSchedule::new(&[], 0.1).is_none());
+    }
+}
+
+/// A delay line: the values of the last steps, newest at the back. [`DelayLine::get`] gives the
+/// value of `n` steps ago; while it holds fewer, the oldest stands in (the value of the step the
+/// delay began).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct DelayLine<T> {
+    values: std::collections::VecDeque<T>,
+}
+
+impl<T: Copy> DelayLine<T> {
+    /// Adds this step's value, keeping the last `n + 1`, and returns the value of `n` steps ago.
+    pub fn push_and_get(&mut self, value: T, n: usize) -> T {
+        self.values.push_back(value);
+        while self.values.len() > n + 1 {
+            self.values.pop_front();
+        }
+        self.values.front().copied().unwrap_or(value)
+    }
+
+    /// Forgets every value (a delay begins or changes).
+    pub fn clear(&mut self) {
+        self.values.clear();
     }
 }

@@ -4,6 +4,7 @@
 //! knows the plant exactly. The paper counts model uncertainty as part of the compound disturbance
 //! that its observers estimate, so this is how to test that claim.
 
+use nalgebra::Vector4;
 use serde::{Deserialize, Serialize};
 
 use crate::model::Vehicle;
@@ -25,6 +26,13 @@ pub struct Mismatch {
     pub arm_length: f64,
     /// Factor of every drag entry.
     pub drag: f64,
+    /// Each rotor's own lift coefficient factor, on top of `k_t` (rotor 1 to 4).
+    pub rotor_k_t: [f64; 4],
+    /// Each rotor's own reaction-torque coefficient factor, on top of `k_o`.
+    pub rotor_k_o: [f64; 4],
+    /// Motor time constant factor: the true 1/B_w over the controller's (a vehicle with a motor
+    /// lag only).
+    pub motor_time_constant: f64,
 }
 
 impl Default for Mismatch {
@@ -36,6 +44,9 @@ impl Default for Mismatch {
             k_o: 1.0,
             arm_length: 1.0,
             drag: 1.0,
+            rotor_k_t: [1.0; 4],
+            rotor_k_o: [1.0; 4],
+            motor_time_constant: 1.0,
         }
     }
 }
@@ -55,8 +66,16 @@ impl Mismatch {
             k_o: model.k_o * self.k_o,
             arm_length: model.arm_length * self.arm_length,
             drag: model.drag.map(|d| d * self.drag),
+            motor_bandwidth: model.motor_bandwidth.map(|b| b / self.motor_time_constant),
             ..model.clone()
         }
+    }
+
+    /// The rotors' own thrust and torque factors (`rotor_k_t`, `rotor_k_o`), `None` when all
+    /// are 1: the plant's wrench is then eq. 11's of its K_t and K_o alone.
+    pub fn rotor_factors(&self) -> Option<(Vector4<f64>, Vector4<f64>)> {
+        (self.rotor_k_t != [1.0; 4] || self.rotor_k_o != [1.0; 4])
+            .then(|| (Vector4::from(self.rotor_k_t), Vector4::from(self.rotor_k_o)))
     }
 }
 
@@ -99,6 +118,27 @@ impl Describe for Mismatch {
         v.number(&K_T, &mut self.k_t);
         v.number(&K_O, &mut self.k_o);
         v.number(&ARM, &mut self.arm_length);
+        const ROTOR_K_T: Setting = Setting::new(
+            "rotor_k_t",
+            "rotor K_t factors",
+            "each rotor's true lift coefficient / the controller's, on top of k_t (rotors 1 to 4)",
+        )
+        .range(Range::closed(0.1, 10.0));
+        const ROTOR_K_O: Setting = Setting::new(
+            "rotor_k_o",
+            "rotor K_o factors",
+            "each rotor's true reaction-torque coefficient / the controller's, on top of k_o",
+        )
+        .range(Range::closed(0.1, 10.0));
+        const MOTOR_TAU: Setting = Setting::new(
+            "motor_time_constant",
+            "motor time constant factor",
+            "true motor time constant 1/B_w / the controller's (a vehicle with a motor lag only)",
+        )
+        .range(Range::closed(0.1, 10.0));
         v.number(&DRAG, &mut self.drag);
+        v.numbers(&ROTOR_K_T, &mut self.rotor_k_t);
+        v.numbers(&ROTOR_K_O, &mut self.rotor_k_o);
+        v.number(&MOTOR_TAU, &mut self.motor_time_constant);
     }
 }

@@ -794,12 +794,15 @@ pub fn wrench_from_pwm<T: Real>(vehicle: &impl MassProperties<T>, pwm: &Vector4<
     wrench_of_fractions(vehicle, layout.frame, &f)
 }
 
-/// Eq. 11 with rotor `i`'s thrust and drag torque times `efficiency[i]` (a weakened or failed
-/// rotor, src/events.rs): the wrench of the thrust fractions `f_i efficiency_i`.
-pub fn wrench_from_pwm_with_efficiency(
+/// Eq. 11 with rotor `i`'s thrust times `thrust_factor[i]` and its drag torque times
+/// `torque_factor[i]` (a weakened or failed rotor, src/events.rs; a rotor's own K_t and K_o,
+/// src/mismatch.rs): the thrusts and torques of the fractions `f_i thrust_factor_i`, the yaw of
+/// `f_i torque_factor_i`.
+pub fn wrench_from_pwm_per_rotor(
     vehicle: &Vehicle,
     pwm: &Vector4<f64>,
-    efficiency: &Vector4<f64>,
+    thrust_factor: &Vector4<f64>,
+    torque_factor: &Vector4<f64>,
 ) -> Wrench {
     let layout = vehicle.rotors();
     let f = if layout.is_paper() {
@@ -807,7 +810,10 @@ pub fn wrench_from_pwm_with_efficiency(
     } else {
         pwm.map(|u| layout.thrust_fraction(u))
     };
-    wrench_of_fractions(vehicle, layout.frame, &f.component_mul(efficiency))
+    let mut w = wrench_of_fractions(vehicle, layout.frame, &f.component_mul(thrust_factor));
+    let g = f.component_mul(torque_factor);
+    w.torque[2] = vehicle.k_o * (g[0] - g[1] + g[2] - g[3]);
+    w
 }
 
 /// The wrench of the rotors' thrust fractions `f` (thrust K_t f_i, reaction torque K_o f_i).
@@ -1194,5 +1200,86 @@ pub fn rigid_body_derivative_trig<T: Real>(
         velocity: accel,
         attitude: trig.euler_rates_from_body_rates() * w,
         body_rates: rates_dot,
+    }
+}
+
+/// A point mass carried at a fixed place on the body (a `payload` event, src/events.rs).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Payload {
+    /// Its mass, kg.
+    pub mass: f64,
+    /// Where it sits, body frame, from the vehicle's own centre of mass, m.
+    pub offset: Vector3<f64>,
+}
+
+/// The inertia of a point mass `mass` at `r` about the origin: `mass (|r|² E - r rᵀ)` (the
+/// parallel-axis term), kg·m².
+pub fn point_mass_inertia(mass: f64, r: &Vector3<f64>) -> Matrix3<f64> {
+    (Matrix3::identity() * r.dot(r) - r * r.transpose()) * mass
+}
+
+/// The vehicle and a payload as one rigid body: its mass, its centre of mass (body frame, from
+/// the vehicle's centre) and its inertia about that centre.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LoadedBody {
+    /// m + m_p, kg.
+    pub mass: f64,
+    /// The combined centre of mass c = m_p r / (m + m_p), body frame, m.
+    pub centre: Vector3<f64>,
+    /// The inertia about `centre`: the vehicle's diag(I) moved from its centre to c, plus the
+    /// point mass about c (parallel-axis theorem), kg·m².
+    pub inertia: Matrix3<f64>,
+    /// Its inverse.
+    pub inertia_inv: Matrix3<f64>,
+}
+
+impl LoadedBody {
+    /// The vehicle carrying `payload`.
+    pub fn new(vehicle: &Vehicle, payload: &Payload) -> Self {
+        let mass = vehicle.mass + payload.mass;
+        let centre = payload.offset * (payload.mass / mass);
+        let inertia = vehicle.inertia_matrix()
+            + point_mass_inertia(vehicle.mass, &centre)
+            + point_mass_inertia(payload.mass, &(payload.offset - centre));
+        let inertia_inv = inertia.try_inverse().unwrap_or_else(Matrix3::zeros);
+        Self {
+            mass,
+            centre,
+            inertia,
+            inertia_inv,
+        }
+    }
+}
+
+/// [`rigid_body_derivative_trig`] of the vehicle carrying a payload, its state that of the
+/// combined centre of mass: eqs. 1, 2, 4, 5 with the mass m + m_p (gravity on it, the drag as the
+/// vehicle's), the full inertia about the combined centre (`I ω̇ = τ - ω × I ω`), and the rotors'
+/// arms measured from that centre: each rotor's thrust along z_B at r_i - c adds `-c × (0, 0, T)`
+/// to eq. 11's torque.
+pub fn rigid_body_derivative_loaded(
+    vehicle: &Vehicle,
+    body: &LoadedBody,
+    x: &RigidBodyState,
+    trig: &AttitudeTrig,
+    wrench: &Wrench,
+    d_p: &Vector3<f64>,
+    d_a: &Vector3<f64>,
+) -> RigidBodyState {
+    let force =
+        trig.body_z_world() * wrench.thrust - Vector3::new(0.0, 0.0, body.mass * vehicle.gravity);
+    let drag = Vector3::new(
+        -vehicle.drag[0] * x.velocity[0],
+        -vehicle.drag[1] * x.velocity[1],
+        -vehicle.drag[2] * x.velocity[2],
+    );
+    let accel = (force + drag + d_p) / body.mass;
+    let w = &x.body_rates;
+    let arms = -body.centre.cross(&Vector3::new(0.0, 0.0, wrench.thrust));
+    let torque = wrench.torque + arms + d_a - w.cross(&(body.inertia * w));
+    RigidBodyState {
+        position: x.velocity,
+        velocity: accel,
+        attitude: trig.euler_rates_from_body_rates() * w,
+        body_rates: body.inertia_inv * torque,
     }
 }

@@ -69,6 +69,10 @@ pub struct RunConfig {
     /// shorter horizon).
     #[serde(default)]
     pub estimation_window_start: Option<f64>,
+    /// The success threshold: a run succeeds when it reaches its horizon within the limits and
+    /// the RMS of its position error norm over the whole run stays below this, m.
+    #[serde(default = "default_success_rms")]
+    pub success_rms: f64,
 }
 
 impl RunConfig {
@@ -87,6 +91,13 @@ fn default_record_rate() -> f64 {
     100.0
 }
 
+/// Half a metre: the radius of the paper's helix. A run whose RMS error over the whole run is as
+/// large as the radius no longer follows the path's shape, while every controller's nominal
+/// flight stays well inside it (docs/benchmark.md).
+fn default_success_rms() -> f64 {
+    0.5
+}
+
 impl Default for RunConfig {
     fn default() -> Self {
         Self {
@@ -94,6 +105,7 @@ impl Default for RunConfig {
             record_rate: default_record_rate(),
             steady_window_start: None,
             estimation_window_start: None,
+            success_rms: default_success_rms(),
         }
     }
 }
@@ -301,8 +313,16 @@ impl Describe for RunConfig {
         )
         .unit("s")
         .range(Range::closed(0.0, 1e5));
+        const SUCCESS: Setting = Setting::new(
+            "success_rms",
+            "success threshold",
+            "a run succeeds when it reaches its horizon within the limits with the RMS of its position error (whole run) below this; default: the helix's radius",
+        )
+        .unit("m")
+        .range(Range::positive(1e6));
         v.number(&Self::DURATION, &mut self.duration);
         v.number(&Self::RECORD_RATE, &mut self.record_rate);
+        v.number(&SUCCESS, &mut self.success_rms);
         v.optional_number(&STEADY, &mut self.steady_window_start, 0.5 * self.duration);
         v.optional_number(&ESTIMATION, &mut self.estimation_window_start, 2.0);
         let window = Range::closed(0.0, self.duration.max(0.0));
@@ -414,6 +434,26 @@ impl Describe for Scenario {
                         crate::settings::number_text(self.run.duration)
                     ),
                 );
+            }
+            // A delay is a whole number of steps (the delay lines hold one value a step).
+            if let crate::events::Event::Delay {
+                actuation, sensing, ..
+            } = e
+            {
+                for (key, d) in [("actuation", actuation), ("sensing", sensing)] {
+                    if let Err((below, above)) = crate::events::delay_steps(*d, dt) {
+                        v.invalid(
+                            &format!("events[{k}].{key}"),
+                            &crate::settings::number_text(*d),
+                            &format!(
+                                "not a whole number of steps of integrator.dt = {} s: the nearest allowed values are {} and {} s",
+                                crate::settings::number_text(dt),
+                                crate::settings::number_text(below),
+                                crate::settings::number_text(above)
+                            ),
+                        );
+                    }
+                }
             }
         }
         v.section("controller", "Controller", &mut |v| {
@@ -588,7 +628,65 @@ fn normalise(path: &Path) -> String {
     parts.join("/")
 }
 
+/// The controller of a label as `quadsim compare --controllers`, sweeps (`controller = { list =
+/// [...] }`) and benchmarks name one: a kind (`se3`), or a kind with its disturbance observers
+/// switched on (`se3+do`) or off (`adp-do`).
+pub fn parse_controller_label(label: &str) -> Result<(&str, Option<bool>), ScenarioError> {
+    use crate::control::{CONTROLLER_KINDS, ControllerSpec};
+    let label = label.trim();
+    let (kind, observers) = if let Some(k) = label.strip_suffix("+do") {
+        (k, Some(true))
+    } else if let Some(k) = label.strip_suffix("-do") {
+        (k, Some(false))
+    } else {
+        (label, None)
+    };
+    let Some(mut spec) = ControllerSpec::default_of(kind) else {
+        return Err(ScenarioError::Invalid {
+            field: "controller".into(),
+            value: format!("\"{label}\""),
+            reason: format!(
+                "unknown controller kind \"{kind}\"; known kinds: {} (KIND+do / KIND-do: observers on / off)",
+                CONTROLLER_KINDS.join(", ")
+            ),
+        });
+    };
+    if observers.is_some() && spec.observers_mut().is_none() {
+        return Err(ScenarioError::Invalid {
+            field: "controller".into(),
+            value: format!("\"{label}\""),
+            reason: format!("controller kind \"{kind}\" has no disturbance observers to switch"),
+        });
+    }
+    Ok((kind, observers))
+}
+
 impl Scenario {
+    /// This scenario flown by the controller of `label` ([`parse_controller_label`]): a kind that
+    /// is the scenario's own keeps its settings; `adp` elsewhere flies as in `paper-tracking`
+    /// (the learned weights, frozen); the others fly with their defaults; `+do` / `-do` switch
+    /// the observers.
+    pub fn with_controller(&self, label: &str) -> Result<Scenario, ScenarioError> {
+        use crate::control::ControllerSpec;
+        let (kind, observers) = parse_controller_label(label)?;
+        let mut s = self.clone();
+        if s.controller.kind_name() != kind {
+            s.controller = if kind == "adp" {
+                Scenario::builtin("paper-tracking")?.controller
+            } else {
+                ControllerSpec::default_of(kind).ok_or_else(|| ScenarioError::Invalid {
+                    field: "controller".into(),
+                    value: kind.into(),
+                    reason: "unknown controller kind".into(),
+                })?
+            };
+        }
+        if let (Some(on), Some(o)) = (observers, s.controller.observers_mut()) {
+            o.enabled = on;
+        }
+        Ok(s)
+    }
+
     /// Parses and validates a scenario from TOML text. `origin` names it in messages.
     pub fn from_toml_str(text: &str, origin: &str) -> Result<Self, ScenarioError> {
         let scenario: Scenario = toml::from_str(text).map_err(|e| ScenarioError::Parse {

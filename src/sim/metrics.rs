@@ -83,6 +83,13 @@ pub struct Metrics {
     pub w_c2_max_rel_change_first12: f64,
     /// Fraction of the recorded steps on which each critic's switch Pi was 1.
     pub pi_fraction: [f64; 2],
+    /// RMS of the position error norm over the whole run, m (the norm of `position_rms`).
+    #[serde(default)]
+    pub position_rms_norm: f64,
+    /// Whether the run succeeded: it reached its horizon without breaking a limit and
+    /// `position_rms_norm` stayed below `run.success_rms`.
+    #[serde(default)]
+    pub success: bool,
 }
 
 #[derive(Clone, Debug, Default)]
@@ -306,6 +313,12 @@ impl MetricsAccumulator {
             initial_w_c1: w1_0,
             initial_w_c2: w2_0,
             riccati_w_c1: riccati,
+            position_rms_norm: {
+                let r = self.all.rms();
+                (r[0] * r[0] + r[1] * r[1] + r[2] * r[2]).sqrt()
+            },
+            // Set by the simulation, which knows whether the run reached its horizon.
+            success: false,
         }
     }
 }

@@ -139,6 +139,20 @@ fn channels_of(controller: &dyn Controller, scenario: &Scenario) -> Channels {
     }
 }
 
+/// The per-rotor thrust and torque factors of the plant: the mismatch's own coefficients times
+/// the events' efficiencies; `None` when all are 1.
+fn rotor_factors(
+    mismatch: Option<(Vector4<f64>, Vector4<f64>)>,
+    efficiency: Option<Vector4<f64>>,
+) -> Option<(Vector4<f64>, Vector4<f64>)> {
+    match (mismatch, efficiency) {
+        (None, None) => None,
+        (Some(m), None) => Some(m),
+        (None, Some(e)) => Some((e, e)),
+        (Some((t, q)), Some(e)) => Some((t.component_mul(&e), q.component_mul(&e))),
+    }
+}
+
 /// A running closed-loop simulation.
 pub struct Simulation {
     scenario: Scenario,
@@ -162,6 +176,23 @@ pub struct Simulation {
     /// The scenario's events (`None`: none), and what they do during the current step.
     events: Option<crate::events::EventSchedule>,
     event_now: crate::events::EventState,
+    /// The rotors' own thrust and torque factors (`[mismatch]` rotor_k_t, rotor_k_o), `None`
+    /// when all are 1.
+    rotor_mismatch: Option<(Vector4<f64>, Vector4<f64>)>,
+    /// The plant's per-rotor thrust and torque factors during this step (the mismatch's and
+    /// the events' efficiencies together), `None` when all are 1.
+    rotor_now: Option<(Vector4<f64>, Vector4<f64>)>,
+    /// The payload carried during this step, and the vehicle and payload as one body.
+    payload_now: Option<crate::model::Payload>,
+    loaded: Option<crate::model::LoadedBody>,
+    /// The actuation and sensing delays in effect (steps), and their delay lines.
+    delay_now: (usize, usize),
+    actuation_line: crate::events::DelayLine<Vector4<f64>>,
+    sensing_line: crate::events::DelayLine<RigidBodyState>,
+    /// Whether this step's command is held (a sampled or delayed controller), and the
+    /// controller's own last command then (the recorded `pwm_cmd`; the plant may get an older).
+    held_now: bool,
+    commanded: Vector4<f64>,
     recording: Recording,
     latest: Sample,
     metrics: MetricsAccumulator,
@@ -250,6 +281,11 @@ impl Simulation {
         let ctrl = controller.initial_state();
         let channels = channels_of(controller.as_ref(), scenario);
         let targets = riccati_targets(scenario);
+        let events = crate::events::EventSchedule::new(&scenario.events, dt);
+        let event_now = events
+            .as_ref()
+            .map_or_else(Default::default, |e| e.state_at(0.0));
+        let rotor_mismatch = scenario.mismatch.rotor_factors();
         let mut sim = Self {
             scenario: scenario.clone(),
             vehicle: scenario.plant(),
@@ -262,9 +298,17 @@ impl Simulation {
             steps: 0,
             epoch: (0.0, 0),
             dt,
-            events: crate::events::EventSchedule::new(&scenario.events, dt),
-            event_now: crate::events::EventSchedule::new(&scenario.events, dt)
-                .map_or_else(Default::default, |e| e.state_at(0.0)),
+            events,
+            event_now,
+            rotor_mismatch,
+            rotor_now: rotor_factors(rotor_mismatch, event_now.efficiency),
+            payload_now: None,
+            loaded: None,
+            delay_now: (0, 0),
+            actuation_line: Default::default(),
+            sensing_line: Default::default(),
+            held_now: false,
+            commanded: Vector4::zeros(),
             record_every,
             record_thinning: 1,
             hold_every,
@@ -383,11 +427,15 @@ impl Simulation {
 
     /// The metrics so far.
     pub fn metrics(&self) -> Metrics {
-        self.metrics.finish(
+        let mut m = self.metrics.finish(
             self.controller.name(),
             self.riccati_w_c1,
             self.latest.critics.as_ref(),
-        )
+        );
+        m.success = self.failure.is_none()
+            && self.finished()
+            && m.position_rms_norm < self.scenario.run.success_rms;
+        m
     }
 
     /// The Riccati-optimal W_c1 of the scenario's Q_1, R_1 (the target the learning should reach).
@@ -503,7 +551,8 @@ impl Simulation {
         self.vehicle = scenario.plant();
         self.reference = scenario.flown_reference()?;
         self.disturbance = scenario.disturbance.clone();
-        self.events = crate::events::EventSchedule::new(&scenario.events, self.dt);
+        self.events = crate::events::EventSchedule::new(&scenario.events, scenario.integrator.dt);
+        self.rotor_mismatch = scenario.mismatch.rotor_factors();
         if scenario.integrator.dt != self.dt {
             // Time goes on from now with the new step.
             self.epoch = (self.t, self.steps);
@@ -605,22 +654,34 @@ impl Simulation {
                 self.out.actuation = actuator.apply(pwm);
             }
         }
-        // A weakened rotor: the plant feels its share of the wrench scaled; the controller's
-        // actuation (its observers' applied wrench) stays what the command gives.
+        // A weakened rotor or a rotor's own coefficients: the plant feels its share of the
+        // wrench scaled; the controller's actuation (its observers' applied wrench) stays what
+        // the command gives.
         let faulted;
-        let wrench = match &self.event_now.efficiency {
-            Some(e) => {
-                faulted = crate::model::wrench_from_pwm_with_efficiency(
+        let wrench = match &self.rotor_now {
+            Some((thrust, torque)) => {
+                faulted = crate::model::wrench_from_pwm_per_rotor(
                     &self.vehicle,
                     &self.out.actuation.pwm,
-                    e,
+                    thrust,
+                    torque,
                 );
                 &faulted
             }
             None => &self.out.actuation.wrench,
         };
-        let body_dot =
-            rigid_body_derivative_trig(&self.vehicle, &x.body, &trig, wrench, &d_p, &d_a);
+        let body_dot = match &self.loaded {
+            Some(body) => crate::model::rigid_body_derivative_loaded(
+                &self.vehicle,
+                body,
+                &x.body,
+                &trig,
+                wrench,
+                &d_p,
+                &d_a,
+            ),
+            None => rigid_body_derivative_trig(&self.vehicle, &x.body, &trig, wrench, &d_p, &d_a),
+        };
         let motors_dot = match self.vehicle.motor_bandwidth {
             Some(bw) => {
                 let (clamped, _) = crate::model::saturate_pwm(&self.out.pwm_cmd);
@@ -709,9 +770,10 @@ impl Simulation {
                 s.attitude_ref = tel.attitude_ref.into();
                 s.body_rates_ref = tel.body_rates_ref.into();
             }
-            if self.sensors.is_some() {
-                // The controller's errors are of the measured state; the recorded ones (and the
-                // metrics) are of the true state, against the controller's references.
+            if self.sensors.is_some() || self.delay_now.1 > 0 {
+                // The controller's errors are of the measured (or delayed) state; the recorded
+                // ones (and the metrics) are of the true state, against the controller's
+                // references.
                 let ep = b.position - r.position;
                 let ev = b.velocity - r.velocity;
                 let ea = b.attitude - tel.attitude_ref;
@@ -755,13 +817,19 @@ impl Simulation {
         if full {
             s.probing = self.channels.probing.then_some(tel.probing);
             s.wind = self.channels.wind.then(|| self.wind_now.into());
-            s.pwm_cmd = o.pwm_cmd.into();
+            // The controller's own command (with an actuation delay the plant gets an older).
+            s.pwm_cmd = if self.held_now {
+                self.commanded.into()
+            } else {
+                o.pwm_cmd.into()
+            };
             // The wrench the plant felt: with a weakened rotor, not what the command gives.
-            let wrench = match &self.event_now.efficiency {
-                Some(e) => crate::model::wrench_from_pwm_with_efficiency(
+            let wrench = match &self.rotor_now {
+                Some((thrust, torque)) => crate::model::wrench_from_pwm_per_rotor(
                     &self.vehicle,
                     &o.actuation.pwm,
-                    e,
+                    thrust,
+                    torque,
                 ),
                 None => o.actuation.wrench,
             };
@@ -787,25 +855,63 @@ impl Simulation {
             wind.begin_step(t, h);
         }
         // The events of this step, held over its four stages.
-        self.event_now = self
-            .events
-            .as_ref()
-            .map_or_else(Default::default, |e| e.state_at(t));
+        let mut x = x;
+        if let Some(events) = &self.events {
+            self.event_now = events.state_at(t);
+            self.rotor_now = rotor_factors(self.rotor_mismatch, self.event_now.efficiency);
+            if self.event_now.payload != self.payload_now {
+                self.change_payload(self.event_now.payload);
+                x = self.plant;
+            }
+            if self.event_now.delay_steps != self.delay_now {
+                // A delay begins or changes: its lines restart from this step.
+                self.delay_now = self.event_now.delay_steps;
+                self.actuation_line.clear();
+                self.sensing_line.clear();
+            }
+        } else {
+            self.rotor_now = self.rotor_mismatch;
+        }
+        let (actuation_delay, sensing_delay) = self.delay_now;
+        let delayed = actuation_delay > 0 || sensing_delay > 0;
 
-        let sampled = self
-            .hold_every
-            .map(|every| self.steps.is_multiple_of(every));
+        // A delayed controller is sampled every step (at least).
+        let hold_every = self.hold_every.or(delayed.then_some(1));
+        let sampled = hold_every.map(|every| self.steps.is_multiple_of(every));
         let (held, ctrl_next) = match sampled {
             None => (None, None),
-            Some(true) => {
-                // Sample the controller now; its states advance by Euler over the hold period.
-                self.evaluate_at(t, &x, &xc, None, true, true);
-                self.held_pwm = self.out.pwm_cmd;
-                let period = h * self.hold_every.unwrap_or(1) as f64;
-                (Some(self.held_pwm), Some(xc + self.out.state_dot * period))
+            Some(fresh) => {
+                let ctrl_next = if fresh {
+                    // Sample the controller now, on the state it sees (with a sensing delay,
+                    // that of `sensing_delay` steps ago); its states advance by Euler over the
+                    // hold period.
+                    let seen = if sensing_delay > 0 {
+                        PlantState {
+                            body: self.sensing_line.push_and_get(x.body, sensing_delay),
+                            motors: x.motors,
+                        }
+                    } else {
+                        x
+                    };
+                    self.evaluate_at(t, &seen, &xc, None, true, true);
+                    self.held_pwm = self.out.pwm_cmd;
+                    let period = h * hold_every.unwrap_or(1) as f64;
+                    Some(xc + self.out.state_dot * period)
+                } else {
+                    Some(xc)
+                };
+                self.commanded = self.held_pwm;
+                // With an actuation delay the rotors get the command of `actuation_delay` steps ago.
+                let applied = if actuation_delay > 0 {
+                    self.actuation_line
+                        .push_and_get(self.held_pwm, actuation_delay)
+                } else {
+                    self.held_pwm
+                };
+                (Some(applied), ctrl_next)
             }
-            Some(false) => (Some(self.held_pwm), Some(xc)),
         };
+        self.held_now = held.is_some();
 
         // Stage 1 (also the sample of this instant).
         // The HJB residuals are computed on the recorded steps only (and whenever the critics learn,
@@ -887,6 +993,35 @@ impl Simulation {
             return Err(e);
         }
         Ok(())
+    }
+
+    /// Attaches, replaces or drops the payload: the state moves from the old combined centre of
+    /// mass to the new one with the same motion of the body (`P += R Δc`, `v += R (ω × Δc)`), so
+    /// the vehicle itself does not jump.
+    fn change_payload(&mut self, payload: Option<crate::model::Payload>) {
+        let centre =
+            |l: &Option<crate::model::LoadedBody>| l.map_or_else(Vector3::zeros, |b| b.centre);
+        let old = centre(&self.loaded);
+        self.loaded = payload.map(|p| crate::model::LoadedBody::new(&self.vehicle, &p));
+        let shift = centre(&self.loaded) - old;
+        let b = &mut self.plant.body;
+        let world_from_body = crate::model::world_from_body(&b.attitude);
+        b.position += world_from_body * shift;
+        b.velocity += world_from_body * b.body_rates.cross(&shift);
+        self.payload_now = payload;
+    }
+
+    /// The payload carried now, if any (its mass and offset; the plant's state is then that of
+    /// the combined centre of mass, `payload_centre` from the vehicle's own, body frame).
+    pub fn payload(&self) -> Option<(crate::model::Payload, Vector3<f64>)> {
+        Some((self.payload_now?, self.loaded?.centre))
+    }
+
+    /// Each rotor's thrust factor now (the events' efficiency times the mismatch's own K_t),
+    /// 1 for a healthy rotor.
+    pub fn rotor_thrust_factors(&self) -> Vector4<f64> {
+        self.rotor_now
+            .map_or_else(|| Vector4::repeat(1.0), |(t, _)| t)
     }
 
     /// The wind velocity now, m/s, world frame (zero in calm air).

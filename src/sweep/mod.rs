@@ -7,11 +7,13 @@
 //! - [`runner`]: flying the samples in sweep mode on worker threads, checkpointing the results;
 //! - [`results`]: the rows as CSV and Parquet, the per-group summary;
 //! - [`merge`]: shards joined into the whole;
+//! - [`margin`]: the largest intensity of one quantity at which a run still succeeds;
 //! - [`folder`]: a results folder opened for viewing (the app's sweep window), from disk or uploads;
 //! - `figures` (feature `gui`): summary plots through the offscreen plot pipeline.
 
 pub mod folder;
 pub mod load;
+pub mod margin;
 pub mod merge;
 pub mod results;
 pub mod runner;

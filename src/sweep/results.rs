@@ -99,6 +99,16 @@ pub const METRIC_COLUMNS: &[(&str, &str, &str)] = &[
         "final largest relative deviation of W_c1 from the paper's (empty: no critics)",
     ),
     (
+        "rms",
+        "m",
+        "RMS of the position error norm over the whole run",
+    ),
+    (
+        "success",
+        "",
+        "1: the sample reached its horizon within the limits with rms below run.success_rms; 0: it did not",
+    ),
+    (
         "t_end",
         "s",
         "simulated time reached (the horizon, or when a failed sample stopped)",
@@ -133,6 +143,8 @@ pub fn metric_values(m: &Metrics, has_critics: bool, learning: bool) -> Vec<Opti
         Some(m.saturated_fraction),
         m.w_c1_within_1pct_since.filter(|_| has_critics && learning),
         has_critics.then_some(m.w_c1_max_rel_error_paper),
+        Some(m.position_rms_norm),
+        Some(if m.success { 1.0 } else { 0.0 }),
         Some(m.duration),
     ]
 }
@@ -567,11 +579,16 @@ impl Results {
                     (name.to_string(), stats)
                 })
                 .collect();
+            let succeeded = rows
+                .iter()
+                .filter(|r| r.metric("success") == Some(1.0))
+                .count();
             groups.push(GroupSummary {
                 group: g.to_string(),
                 samples: rows.len() as u64,
                 failed,
                 failure_rate: failed as f64 / rows.len().max(1) as f64,
+                success_rate: succeeded as f64 / rows.len().max(1) as f64,
                 metrics,
             });
         }
@@ -669,6 +686,10 @@ pub struct GroupSummary {
     pub failed: u64,
     /// failed / samples.
     pub failure_rate: f64,
+    /// The fraction of the samples that succeeded (`success`: the horizon reached within the
+    /// limits, the whole run's RMS error below `run.success_rms`).
+    #[serde(default)]
+    pub success_rate: f64,
     /// The metrics of [`SUMMARY_METRICS`] over the successful samples.
     pub metrics: Vec<(String, MetricSummary)>,
 }

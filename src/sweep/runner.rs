@@ -444,6 +444,10 @@ fn failed_row(index: u64, n_values: usize, t: f64, why: String) -> SampleRow {
     if let Some(last) = metrics.last_mut() {
         *last = Some(t);
     }
+    // A failed sample did not succeed.
+    if let Some(k) = METRIC_COLUMNS.iter().position(|(n, ..)| *n == "success") {
+        metrics[k] = Some(0.0);
+    }
     SampleRow {
         index,
         group: String::new(),

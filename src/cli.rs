@@ -80,6 +80,9 @@ pub enum Command {
     /// The largest actuation delay (`--quantity delay`) or value of any numeric field
     /// (`--field PATH`) at which a run still succeeds, for each controller (docs/benchmark.md).
     Margin(MarginArgs),
+    /// Run a robust-control benchmark suite (default: the built-in `robust`) on the sweep engine
+    /// and write its report (docs/benchmark.md); `benchmark merge DIR...` joins its shards.
+    Benchmark(BenchmarkArgs),
     /// Run a Monte-Carlo or grid study of a sweep file on every core (docs/sweep.md); `sweep
     /// merge DIR...` joins the results of its shards.
     Sweep(SweepArgs),
@@ -222,6 +225,55 @@ pub struct MarginArgs {
     pub json: bool,
 }
 
+/// `quadsim benchmark`.
+#[derive(Args, Debug)]
+#[command(args_conflicts_with_subcommands = true)]
+pub struct BenchmarkArgs {
+    /// `merge`: join shard results.
+    #[command(subcommand)]
+    pub action: Option<BenchmarkAction>,
+    /// Suite file (TOML) or built-in suite name (default: robust).
+    pub suite: Option<String>,
+    /// Results folder (default: `benchmark-NAME`, with `-shard-K-of-N` for a shard).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Worker threads (default: every core).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Run only slice K of N (`3/8`) of every family; merge with `quadsim benchmark merge`.
+    #[arg(long)]
+    pub shard: Option<String>,
+    /// Run only these families (comma-separated names of the suite's).
+    #[arg(long, value_delimiter = ',')]
+    pub family: Option<Vec<String>>,
+    /// Continue an interrupted benchmark in its results folder: only the missing samples fly.
+    #[arg(long)]
+    pub resume: bool,
+    /// No progress bar and no summary.
+    #[arg(long, short)]
+    pub quiet: bool,
+    /// Stop after this many samples of each family, as Ctrl-C would (tests).
+    #[arg(long, hide = true)]
+    pub stop_after: Option<u64>,
+}
+
+/// `quadsim benchmark merge`.
+#[derive(Subcommand, Debug)]
+pub enum BenchmarkAction {
+    /// Merge the results folders of a benchmark's shards and write the whole report.
+    Merge {
+        /// Results folders (each written by `quadsim benchmark --shard K/N`).
+        #[arg(required = true)]
+        dirs: Vec<PathBuf>,
+        /// Where to write the merged results.
+        #[arg(long)]
+        out: PathBuf,
+        /// No summary.
+        #[arg(long, short)]
+        quiet: bool,
+    },
+}
+
 /// `quadsim figures`.
 #[cfg(feature = "gui")]
 #[derive(Args, Debug)]
@@ -350,6 +402,7 @@ pub fn dispatch(cli: Cli) -> Result<(), CliError> {
         },
         Command::Bench(a) => bench(&a),
         Command::Margin(a) => margin(&a),
+        Command::Benchmark(a) => benchmark(&a),
         Command::Sweep(a) => sweep(&a),
         #[cfg(feature = "gui")]
         Command::Figures(a) => figures(&a),
@@ -1130,6 +1183,185 @@ fn margin(args: &MarginArgs) -> Result<(), CliError> {
         return Err(CliError::input(e.to_string()));
     }
     Ok(())
+}
+
+fn benchmark(args: &BenchmarkArgs) -> Result<(), CliError> {
+    use quadsim::sweep::benchmark::{self as bench, Provenance, Suite};
+    use quadsim::sweep::{self, Shard};
+    let command = std::env::args()
+        .map(|a| if a.contains(' ') { format!("'{a}'") } else { a })
+        .collect::<Vec<_>>()
+        .join(" ");
+    if let Some(BenchmarkAction::Merge { dirs, out, quiet }) = &args.action {
+        let text = std::fs::read_to_string(dirs[0].join(bench::SUITE_FILE)).map_err(|e| {
+            CliError::input(format!(
+                "{}: not a benchmark results folder ({e})",
+                dirs[0].join(bench::SUITE_FILE).display()
+            ))
+        })?;
+        let suite = Suite::from_toml_str(&text, bench::SUITE_FILE, Some(&dirs[0]))?;
+        let suite = match families_in(&dirs[0], &suite) {
+            Some(names) => suite.only(&names)?,
+            None => suite,
+        };
+        std::fs::create_dir_all(out)
+            .map_err(|e| CliError::input(format!("{}: {e}", out.display())))?;
+        for f in &suite.families {
+            let parts: Vec<PathBuf> = dirs.iter().map(|d| d.join(&f.name)).collect();
+            sweep::merge::merge_into(&parts, &out.join(&f.name))?;
+        }
+        let margins = suite
+            .delay_margin
+            .then(|| bench::delay_margins(&suite))
+            .transpose()?;
+        let report = bench::write_report(
+            &suite,
+            out,
+            margins.as_ref(),
+            &Provenance {
+                command: &command,
+                threads: std::thread::available_parallelism().map_or(1, |n| n.get()),
+                wall_s: None,
+            },
+        )?;
+        if !quiet {
+            print!("{report}");
+            println!("merged {} folders into {}", dirs.len(), out.display());
+        }
+        return Ok(());
+    }
+    let name = args.suite.as_deref().unwrap_or("robust");
+    let mut suite = Suite::load(name)?;
+    if let Some(names) = &args.family {
+        suite = suite.only(names)?;
+    }
+    let shard = args
+        .shard
+        .as_deref()
+        .map(Shard::parse)
+        .transpose()
+        .map_err(CliError::input)?;
+    let out = args.out.clone().unwrap_or_else(|| {
+        PathBuf::from(match shard {
+            Some(s) if s.n > 1 => format!("benchmark-{}-shard-{}-of-{}", suite.name, s.k, s.n),
+            _ => format!("benchmark-{}", suite.name),
+        })
+    });
+    let threads = match args.threads {
+        Some(0) => return Err(CliError::input("--threads 0: at least one thread")),
+        Some(n) => n,
+        None => std::thread::available_parallelism().map_or(1, |n| n.get()),
+    };
+    if args.resume && !out.is_dir() {
+        return Err(CliError::input(format!(
+            "--resume: {} is not a results folder (run the benchmark without --resume first)",
+            out.display()
+        )));
+    }
+    std::fs::create_dir_all(&out)
+        .map_err(|e| CliError::input(format!("{}: {e}", out.display())))?;
+    // The suite first: a folder of a benchmark's shards says what it holds.
+    quadsim::atomic_file::write_bytes_atomic(&out.join(bench::SUITE_FILE), suite.text.as_bytes())
+        .map_err(|e| CliError::input(format!("{}: {e}", out.display())))?;
+    let _ = ctrlc::set_handler(|| SWEEP_STOP.store(true, std::sync::atomic::Ordering::Relaxed));
+    let pb = if args.quiet || !std::io::stderr().is_terminal() {
+        ProgressBar::hidden()
+    } else {
+        let pb = ProgressBar::new(suite.total());
+        pb.set_style(
+            ProgressStyle::with_template(
+                "{prefix} [{bar:40}] {pos}/{len} {msg} ({elapsed}, eta {eta})",
+            )
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> "),
+        );
+        pb.set_prefix(suite.name.clone());
+        pb
+    };
+    let start = Instant::now();
+    let mut before = 0u64;
+    for f in &suite.families {
+        let dir = out.join(&f.name);
+        let resume = if args.resume && dir.join(sweep::results::META_FILE).is_file() {
+            Some(sweep::results::Results::read_from(&dir)?)
+        } else {
+            None
+        };
+        pb.set_message(f.name.clone());
+        let mut progress = |p: sweep::Progress| pb.set_position(before + p.done);
+        let results = sweep::run(
+            &f.sweep,
+            sweep::RunOptions {
+                threads,
+                shard,
+                stop: &SWEEP_STOP,
+                stop_after: args.stop_after,
+                out_dir: Some(&dir),
+                progress: &mut progress,
+                allow_infeasible: false,
+                resume,
+            },
+        )?;
+        before += results.rows.len() as u64;
+        if !results.meta.complete {
+            pb.finish_and_clear();
+            return Err(CliError {
+                code: EXIT_INTERRUPTED,
+                message: format!(
+                    "benchmark stopped in family {} after {} of its samples; {} --resume continues it",
+                    f.name,
+                    results.rows.len(),
+                    out.display()
+                ),
+            });
+        }
+    }
+    pb.finish_and_clear();
+    let wall = start.elapsed().as_secs_f64();
+    if shard.is_some_and(|s| s.n > 1) {
+        if !args.quiet {
+            println!(
+                "{} samples of shard {} in {wall:.1} s on {threads} threads; results in {} (quadsim benchmark merge SHARD-FOLDERS --out DIR writes the report)",
+                before,
+                args.shard.as_deref().unwrap_or(""),
+                out.display()
+            );
+        }
+        return Ok(());
+    }
+    let margins = suite
+        .delay_margin
+        .then(|| bench::delay_margins(&suite))
+        .transpose()?;
+    let report = bench::write_report(
+        &suite,
+        &out,
+        margins.as_ref(),
+        &Provenance {
+            command: &command,
+            threads,
+            wall_s: Some(wall),
+        },
+    )?;
+    if !args.quiet {
+        print!("{report}");
+        println!(
+            "{before} samples in {wall:.1} s on {threads} threads; report in {}",
+            out.join(bench::REPORT_FILE).display()
+        );
+    }
+    Ok(())
+}
+
+/// The families a benchmark folder holds results of (`None`: every family of the suite).
+fn families_in(dir: &Path, suite: &quadsim::sweep::benchmark::Suite) -> Option<Vec<String>> {
+    let names: Vec<String> = suite
+        .families
+        .iter()
+        .filter(|f| dir.join(&f.name).is_dir())
+        .map(|f| f.name.clone())
+        .collect();
+    (names.len() < suite.families.len()).then_some(names)
 }
 
 fn compare_controllers(args: &CompareArgs, kinds: &[String]) -> Result<(), CliError> {

@@ -30,6 +30,9 @@ pub struct InitialState {
     pub attitude: [f64; 3],
     /// Body rates, rad/s.
     pub body_rates: [f64; 3],
+    /// Start on the reference: the position, velocity and yaw above are offsets from the
+    /// reference's at t = 0 (roll, pitch and the body rates stay as given).
+    pub on_reference: bool,
 }
 
 /// Integration settings.
@@ -239,6 +242,13 @@ impl Describe for InitialState {
             v.constraint(&ATTITUDE, Some(k), self.attitude[k], tilt);
         }
         v.numbers(&BODY_RATES, &mut self.body_rates);
+        const ON_REFERENCE: Setting = Setting::new(
+            "on_reference",
+            "start on the reference",
+            "start on the reference: the initial position, velocity and yaw are offsets from the reference's at t = 0",
+        )
+        .reset();
+        v.flag(&ON_REFERENCE, &mut self.on_reference);
     }
 }
 

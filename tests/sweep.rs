@@ -569,7 +569,9 @@ fn samples_in_lanes_fly_the_bits_they_fly_alone() {
             tracking_variant(&[("mismatch.mass", 1.1)]),
             // Fails within the first second: 5 cm of position error allowed.
             tracking_variant(&[("limits.max_position_error", 0.05)]),
-            tracking_variant(&[("mismatch.inertia", 1.3), ("mismatch.k_t", 0.9)]),
+            // (A K_t, K_o or arm mismatch flies alone: the plant's wrench is then not the
+            // controller's.)
+            tracking_variant(&[("mismatch.inertia", 1.3), ("mismatch.drag", 0.9)]),
         ],
         // The other reference kinds: a minimum-snap waypoint path, a planner's CSV through its
         // spline, and random motion primitives drawn from the seed (two seeds).

@@ -60,6 +60,7 @@ impl Simulation {
             && self.hold_every.is_none()
             && self.events.is_none()
             && self.rotor_mismatch.is_none()
+            && !self.rotors_mismatched
             && self.vehicle.motor_bandwidth.is_none()
             && self.vehicle.rotor_layout().is_paper();
         let adp = self.controller.as_adp().filter(|a| a.is_frozen())?;

@@ -153,10 +153,25 @@ fn rotor_factors(
     }
 }
 
+/// Whether the plant's rotors give another wrench than the controller's model for one PWM.
+fn rotors_mismatched(scenario: &Scenario) -> bool {
+    let m = &scenario.mismatch;
+    m.k_t != 1.0 || m.k_o != 1.0 || m.arm_length != 1.0
+}
+
 /// A running closed-loop simulation.
 pub struct Simulation {
     scenario: Scenario,
+    /// The true plant (`[vehicle]` with `[mismatch]`).
     vehicle: Vehicle,
+    /// The controller's model of it (`[vehicle]`): what its actuation, and so its observers'
+    /// applied wrench, is computed with.
+    model: Vehicle,
+    /// Whether the plant's rotors give another wrench than the model's for the same PWM (a
+    /// K_t, K_o or arm-length mismatch): the plant's wrench is then computed apart.
+    rotors_mismatched: bool,
+    /// The wrench the plant felt at the last evaluation.
+    wrench_now: crate::model::Wrench,
     reference: ReferenceSpec,
     disturbance: DisturbanceSpec,
     controller: Box<dyn Controller>,
@@ -263,7 +278,7 @@ impl Simulation {
         reference: ReferenceSpec,
     ) -> Self {
         let i = &scenario.initial;
-        let plant = PlantState {
+        let mut plant = PlantState {
             body: RigidBodyState {
                 position: Vector3::from(i.position),
                 velocity: Vector3::from(i.velocity),
@@ -272,6 +287,12 @@ impl Simulation {
             },
             motors: Vector4::repeat(0.0),
         };
+        if i.on_reference {
+            let r = reference.sample(0.0);
+            plant.body.position += r.position;
+            plant.body.velocity += r.velocity;
+            plant.body.attitude[2] += r.yaw;
+        }
         let dt = scenario.integrator.dt;
         let record_every = ((1.0 / (scenario.run.record_rate * dt)).round() as u64).max(1);
         let hold_every = scenario
@@ -289,6 +310,9 @@ impl Simulation {
         let mut sim = Self {
             scenario: scenario.clone(),
             vehicle: scenario.plant(),
+            model: scenario.vehicle.clone(),
+            rotors_mismatched: rotors_mismatched(scenario),
+            wrench_now: Default::default(),
             reference,
             disturbance: scenario.disturbance.clone(),
             controller,
@@ -549,6 +573,8 @@ impl Simulation {
         self.controller = controller;
         self.ctrl = ctrl;
         self.vehicle = scenario.plant();
+        self.model = scenario.vehicle.clone();
+        self.rotors_mismatched = rotors_mismatched(scenario);
         self.reference = scenario.flown_reference()?;
         self.disturbance = scenario.disturbance.clone();
         self.events = crate::events::EventSchedule::new(&scenario.events, scenario.integrator.dt);
@@ -628,7 +654,7 @@ impl Simulation {
             d_a += self.event_now.torque;
         }
         let actuator = Actuator {
-            vehicle: &self.vehicle,
+            vehicle: &self.model,
             motor_pwm: self.vehicle.motor_bandwidth.map(|_| x.motors),
         };
         let trig = AttitudeTrig::new(&x.body.attitude);
@@ -657,19 +683,21 @@ impl Simulation {
         // A weakened rotor or a rotor's own coefficients: the plant feels its share of the
         // wrench scaled; the controller's actuation (its observers' applied wrench) stays what
         // the command gives.
-        let faulted;
-        let wrench = match &self.rotor_now {
-            Some((thrust, torque)) => {
-                faulted = crate::model::wrench_from_pwm_per_rotor(
-                    &self.vehicle,
-                    &self.out.actuation.pwm,
-                    thrust,
-                    torque,
-                );
-                &faulted
+        // With a K_t, K_o or arm mismatch, the plant's own rotors give the wrench (the
+        // controller computed its actuation with its model).
+        self.wrench_now = match &self.rotor_now {
+            Some((thrust, torque)) => crate::model::wrench_from_pwm_per_rotor(
+                &self.vehicle,
+                &self.out.actuation.pwm,
+                thrust,
+                torque,
+            ),
+            None if self.rotors_mismatched => {
+                crate::model::wrench_from_pwm(&self.vehicle, &self.out.actuation.pwm)
             }
-            None => &self.out.actuation.wrench,
+            None => self.out.actuation.wrench,
         };
+        let wrench = &self.wrench_now;
         let body_dot = match &self.loaded {
             Some(body) => crate::model::rigid_body_derivative_loaded(
                 &self.vehicle,
@@ -722,7 +750,7 @@ impl Simulation {
             self.measured_now = measured;
         }
         let actuator = Actuator {
-            vehicle: &self.vehicle,
+            vehicle: &self.model,
             motor_pwm: self.vehicle.motor_bandwidth.map(|_| x.motors),
         };
         let input = ControlInput {
@@ -823,16 +851,9 @@ impl Simulation {
             } else {
                 o.pwm_cmd.into()
             };
-            // The wrench the plant felt: with a weakened rotor, not what the command gives.
-            let wrench = match &self.rotor_now {
-                Some((thrust, torque)) => crate::model::wrench_from_pwm_per_rotor(
-                    &self.vehicle,
-                    &o.actuation.pwm,
-                    thrust,
-                    torque,
-                ),
-                None => o.actuation.wrench,
-            };
+            // The wrench the plant felt (with a weakened rotor or a rotor mismatch, not what
+            // the controller's model gives).
+            let wrench = self.wrench_now;
             s.thrust = wrench.thrust;
             s.torque = wrench.torque.into();
             s.force_world = resultant_force_world(&self.vehicle, trig, wrench.thrust).into();

@@ -36,7 +36,10 @@ struct SweepFile {
 
 /// Whether a path names a kind (applied before the fields of its section).
 fn is_kind(path: &str) -> bool {
-    path == "kind" || path.ends_with(".kind")
+    path == "kind"
+        || path.ends_with(".kind")
+        || path == super::spec::CONTROLLER_LABEL
+        || path == super::spec::INTENSITY
 }
 
 /// Flattens nested tables into dotted paths: a table with one distribution key is a leaf.
@@ -240,7 +243,7 @@ impl SweepSpec {
             let scenario =
                 sampler.scenario_for(cell, 0, &mut |p, base| self.check_support(p, base))?;
             if let Some(g) = &self.group_by {
-                scenario.get(g).map_err(|e| match e {
+                super::spec::get_field(&scenario, g).map_err(|e| match e {
                     ScenarioError::Invalid { reason, .. } => invalid("group_by", g.clone(), reason),
                     other => other,
                 })?;
@@ -254,6 +257,43 @@ impl SweepSpec {
     fn check_support(&self, p: &Parameter, scenario: &Scenario) -> Result<(), SweepError> {
         let field = format!("parameters.{}", p.path);
         let (lo, hi, what) = match &p.distribution {
+            Distribution::PerIntensity(inner) => {
+                let Some((a, b)) = inner.support() else {
+                    return Ok(());
+                };
+                let base = match super::spec::get_field(scenario, &p.path)
+                    .map_err(|e| at_parameter(&p.path, "", e))?
+                {
+                    Value::Number(x) => x,
+                    other => {
+                        return Err(invalid(
+                            field,
+                            other.to_string(),
+                            "a change per unit of intensity needs a number to change",
+                        ));
+                    }
+                };
+                let (i_lo, i_hi) = self.intensity_span().ok_or_else(|| {
+                    invalid(
+                        field.clone(),
+                        "per_intensity",
+                        "needs an intensity axis: intensity = { list = [0, 1, 2, ...] }",
+                    )
+                })?;
+                let ends = [
+                    base + i_lo * a,
+                    base + i_lo * b,
+                    base + i_hi * a,
+                    base + i_hi * b,
+                ];
+                let lo = ends.iter().copied().fold(f64::INFINITY, f64::min);
+                let hi = ends.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+                (
+                    lo,
+                    hi,
+                    format!("base value {base} plus intensity [{i_lo}, {i_hi}] times [{a}, {b}]"),
+                )
+            }
             Distribution::Scale(inner) => {
                 let Some((a, b)) = inner.support() else {
                     return Ok(());
@@ -303,11 +343,27 @@ impl SweepSpec {
     }
 }
 
-/// The allowed range of the setting at `path` (`a.b[2]` looks up `a.b`).
+impl SweepSpec {
+    /// The smallest and largest value of the `intensity` axis, if the sweep has one.
+    pub(crate) fn intensity_span(&self) -> Option<(f64, f64)> {
+        let p = self
+            .parameters
+            .iter()
+            .find(|p| p.path == super::spec::INTENSITY)?;
+        match &p.distribution {
+            Distribution::List(_) | Distribution::Choice(_) => p.distribution.support(),
+            _ => None,
+        }
+    }
+}
+
+/// The allowed range of the setting at `path` (`a.b[2]` looks up `a.b`, `c[0].d[1]` `c[0].d`).
 fn setting_range(scenario: &Scenario, path: &str) -> Option<Range> {
-    let base = path
-        .split_once('[')
-        .map_or(path, |(b, rest)| if rest.contains('.') { path } else { b });
+    // An entry of a list of numbers (`a.b[2]`, `events[0].force[1]`) has the list's range.
+    let base = match path.rfind('[') {
+        Some(i) if path.ends_with(']') => &path[..i],
+        _ => path,
+    };
     settings::entries(&mut scenario.clone())
         .into_iter()
         .find(|e| e.path == base)

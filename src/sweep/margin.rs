@@ -143,6 +143,10 @@ impl MarginSpec {
 
     /// Rung `i` of the ladder (0: `from`, `rungs`: `to`), on the grid if there is one.
     fn rung(&self, i: usize) -> f64 {
+        // The far end exactly (`1 + (0.1 - 1)` is below 0.1 in floating point).
+        if i >= self.rungs {
+            return self.snap(self.to);
+        }
         let x = self.from + (self.to - self.from) * i as f64 / self.rungs as f64;
         self.snap(x)
     }

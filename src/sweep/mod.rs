@@ -7,10 +7,12 @@
 //! - [`runner`]: flying the samples in sweep mode on worker threads, checkpointing the results;
 //! - [`results`]: the rows as CSV and Parquet, the per-group summary;
 //! - [`merge`]: shards joined into the whole;
+//! - [`benchmark`]: suites of disturbance families swept along intensity ladders, and their report;
 //! - [`margin`]: the largest intensity of one quantity at which a run still succeeds;
 //! - [`folder`]: a results folder opened for viewing (the app's sweep window), from disk or uploads;
 //! - `figures` (feature `gui`): summary plots through the offscreen plot pipeline.
 
+pub mod benchmark;
 pub mod folder;
 pub mod load;
 pub mod margin;

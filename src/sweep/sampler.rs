@@ -13,7 +13,10 @@ use crate::scenario::Scenario;
 use crate::settings::{self, Value};
 
 use super::results::Cell;
-use super::spec::{ColumnKind, Distribution, Parameter, SweepError, SweepSpec, at_parameter};
+use super::spec::{
+    CONTROLLER_LABEL, ColumnKind, Distribution, INTENSITY, Parameter, SweepError, SweepSpec,
+    at_parameter, get_field, set_field,
+};
 
 /// The path suffix of the probing signal's seed (the ADP controller's `probing` section).
 const PROBING_SEED_SUFFIX: &str = ".probing.seed";
@@ -124,7 +127,7 @@ pub fn draw_number(d: &Distribution, rng: &mut SplitMix64) -> f64 {
             Value::Number(x) => *x,
             _ => f64::NAN,
         },
-        Distribution::List(_) | Distribution::Scale(_) => f64::NAN,
+        Distribution::List(_) | Distribution::Scale(_) | Distribution::PerIntensity(_) => f64::NAN,
     }
 }
 
@@ -189,6 +192,7 @@ impl<'a> Sampler<'a> {
         coords: &[u64],
         replicate: u64,
         current: &Value,
+        intensity: f64,
     ) -> Result<Value, SweepError> {
         let p = &self.spec.parameters[k];
         let axis = self.axes.iter().position(|a| a.parameter == k);
@@ -223,6 +227,24 @@ impl<'a> Sampler<'a> {
                     )),
                 }
             }
+            Distribution::PerIntensity(inner) => {
+                let Value::Number(per) = pick(inner) else {
+                    unreachable!("numeric change")
+                };
+                match current {
+                    Value::Number(base) => Ok(Value::Number(base + intensity * per)),
+                    other => Err(super::spec::at_parameter(
+                        &p.path,
+                        &other.to_string(),
+                        crate::error::ScenarioError::Invalid {
+                            field: p.path.clone(),
+                            value: other.to_string(),
+                            reason: "a change per unit of intensity needs a number to change"
+                                .into(),
+                        },
+                    )),
+                }
+            }
             d => Ok(pick(d)),
         }
     }
@@ -247,11 +269,18 @@ impl<'a> Sampler<'a> {
         let coords = self.coordinates(cell);
         let mut s = self.spec.base_with_constants()?;
         let mut drawn = Vec::new();
+        // The intensity axis is drawn first (sorted with the kinds).
+        let mut intensity = 0.0;
         for (k, p) in self.spec.parameters.iter().enumerate() {
-            let current = s.get(&p.path).map_err(|e| at_parameter(&p.path, "", e))?;
+            let current = get_field(&s, &p.path).map_err(|e| at_parameter(&p.path, "", e))?;
             check(p, &s)?;
-            let value = self.value_of(k, &coords, replicate, &current)?;
-            settings::set(&mut s, &p.path, value.clone())
+            let value = self.value_of(k, &coords, replicate, &current, intensity)?;
+            if p.path == INTENSITY
+                && let Value::Number(x) = value
+            {
+                intensity = x;
+            }
+            set_field(&mut s, &p.path, value.clone())
                 .map_err(|e| at_parameter(&p.path, &value.to_string(), e))?;
             drawn.push((p.path.clone(), cell_of(&value, p.kind)));
         }
@@ -338,6 +367,17 @@ impl<'a> Sampler<'a> {
             })
             .collect();
         let group = match &self.spec.group_by {
+            // The controller by label: the label drawn.
+            Some(path) if path == CONTROLLER_LABEL => drawn
+                .iter()
+                .find(|(n, _)| n == CONTROLLER_LABEL)
+                .map_or_else(
+                    || scenario.controller.kind_name().to_string(),
+                    |(_, c)| match c {
+                        Cell::Text(t) => t.clone(),
+                        other => format!("{other:?}"),
+                    },
+                ),
             Some(path) => match scenario.get(path) {
                 Ok(Value::Text(t)) => t,
                 Ok(v) => v.to_string(),

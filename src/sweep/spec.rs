@@ -91,6 +91,11 @@ pub enum Distribution {
     List(Vec<Value>),
     /// The base scenario's value times a factor drawn from the inner distribution.
     Scale(Box<Distribution>),
+    /// The base scenario's value plus the sample's `intensity` (the grid axis of that name)
+    /// times a number drawn from the inner distribution: a family of disturbance whose size an
+    /// intensity ladder sets, each replicate's draw the same at every rung (common random
+    /// numbers along the ladder).
+    PerIntensity(Box<Distribution>),
 }
 
 /// The keys that make a table a distribution.
@@ -102,6 +107,7 @@ pub(super) const DISTRIBUTION_KEYS: &[&str] = &[
     "list",
     "linspace",
     "scale",
+    "per_intensity",
 ];
 
 impl Distribution {
@@ -139,7 +145,7 @@ impl Distribution {
             }
             Distribution::Normal { min, max, .. } => Some((*min, *max)),
             Distribution::Choice(v) | Distribution::List(v) => numbers(v),
-            Distribution::Scale(_) => None,
+            Distribution::Scale(_) | Distribution::PerIntensity(_) => None,
         }
     }
 
@@ -283,6 +289,36 @@ impl Distribution {
                 }
                 Distribution::Scale(Box::new(inner))
             }
+            "per_intensity" => {
+                // A number (the change per unit of intensity) or a numeric distribution of it.
+                let inner = match value {
+                    toml::Value::Table(inner) => {
+                        if inner.len() != 1
+                            || !inner.keys().all(|k| {
+                                ["uniform", "normal", "log_uniform", "choice"].contains(&k.as_str())
+                            })
+                        {
+                            return Err(bad(
+                                "expected a number or one of uniform, normal, log_uniform, choice",
+                            ));
+                        }
+                        let d = Distribution::parse(&format!("{field}.per_intensity"), inner)?;
+                        if !d.is_numeric() {
+                            return Err(bad("the change per unit of intensity must be a number"));
+                        }
+                        d
+                    }
+                    v => match number(v) {
+                        Some(x) if x.is_finite() => Distribution::Choice(vec![Value::Number(x)]),
+                        _ => {
+                            return Err(bad(
+                                "expected a number or a distribution such as { uniform = [-1, 1] }",
+                            ));
+                        }
+                    },
+                };
+                Distribution::PerIntensity(Box::new(inner))
+            }
             _ => {
                 return Err(bad(&format!(
                     "unknown distribution; allowed: {}",
@@ -395,7 +431,7 @@ impl SweepSpec {
     pub(crate) fn base_with_constants(&self) -> Result<Scenario, SweepError> {
         let mut s = self.base.clone();
         for c in &self.constants {
-            settings::set(&mut s, &c.path, c.value.clone())
+            set_field(&mut s, &c.path, c.value.clone())
                 .map_err(|e| at_parameter(&c.path, &c.value.to_string(), e))?;
         }
         s.validate().map_err(|e| at_parameter("", "", e))?;
@@ -444,3 +480,52 @@ pub(crate) fn at_parameter(path: &str, value: &str, e: ScenarioError) -> SweepEr
         other => other,
     }
 }
+
+/// The path of the controller by label (`controller = { list = ["adp", "se3+do"] }`): not a
+/// scenario field, but the scenario flown by that controller ([`Scenario::with_controller`]).
+pub const CONTROLLER_LABEL: &str = "controller";
+
+/// Writes a swept field: a scenario setting, or the controller by label.
+pub(crate) fn set_field(
+    s: &mut Scenario,
+    path: &str,
+    value: Value,
+) -> Result<(), crate::error::ScenarioError> {
+    if path == INTENSITY {
+        return match value {
+            Value::Number(x) if x.is_finite() && x >= 0.0 => Ok(()),
+            other => Err(crate::error::ScenarioError::Invalid {
+                field: path.into(),
+                value: other.to_string(),
+                reason: "an intensity is a number of at least 0".into(),
+            }),
+        };
+    }
+    if path == CONTROLLER_LABEL {
+        let Value::Text(label) = &value else {
+            return Err(crate::error::ScenarioError::Invalid {
+                field: path.into(),
+                value: value.to_string(),
+                reason: "expected a controller label such as \"se3+do\"".into(),
+            });
+        };
+        *s = s.with_controller(label)?;
+        return Ok(());
+    }
+    settings::set(s, path, value)
+}
+
+/// Reads a swept field (the controller by label reads as its kind, the intensity as 0).
+pub(crate) fn get_field(s: &Scenario, path: &str) -> Result<Value, crate::error::ScenarioError> {
+    if path == CONTROLLER_LABEL {
+        return Ok(Value::Text(s.controller.kind_name().to_string()));
+    }
+    if path == INTENSITY {
+        return Ok(Value::Number(0.0));
+    }
+    s.get(path)
+}
+
+/// The path of the intensity axis (`intensity = { list = [0, 1, 2, 4] }`): not a scenario field,
+/// but the number the `per_intensity` parameters multiply.
+pub const INTENSITY: &str = "intensity";

@@ -572,6 +572,19 @@ fn progress_bar(quiet: bool, duration: f64, label: &str) -> ProgressBar {
 
 /// Runs a simulation to its horizon with a progress bar (shown only after a second of wall time).
 fn simulate(scenario: &Scenario, quiet: bool, label: &str) -> Result<Simulation, CliError> {
+    let (sim, stopped) = simulate_to_end(scenario, quiet, label)?;
+    match stopped {
+        Some(e) => Err(e.into()),
+        None => Ok(sim),
+    }
+}
+
+/// [`simulate`], keeping the simulation of a run that broke a limit beside the reason.
+fn simulate_to_end(
+    scenario: &Scenario,
+    quiet: bool,
+    label: &str,
+) -> Result<(Simulation, Option<quadsim::sim::SimError>), CliError> {
     let mut sim = Simulation::new(scenario)?;
     let start = Instant::now();
     let pb = progress_bar(quiet, scenario.run.duration, label);
@@ -582,8 +595,7 @@ fn simulate(scenario: &Scenario, quiet: bool, label: &str) -> Result<Simulation,
         }
     });
     pb.finish_and_clear();
-    result?;
-    Ok(sim)
+    Ok((sim, result.err()))
 }
 
 /// Writes a file whole or not at all ([`quadsim::atomic_file`]).
@@ -690,8 +702,13 @@ fn summary(sim: &Simulation) -> String {
 
 fn run(common: &CommonArgs) -> Result<(), CliError> {
     let scenario = load(common, DEFAULT_SCENARIO)?;
-    let sim = simulate(&scenario, common.quiet, "run")?;
+    // A run that breaks a limit still writes its recording and metrics (`success` false) up to
+    // where it stopped, then says why it stopped.
+    let (sim, stopped) = simulate_to_end(&scenario, common.quiet, "run")?;
     write_outputs(&sim, common)?;
+    if let Some(e) = stopped {
+        return Err(e.into());
+    }
     if !common.quiet {
         print!("{}", summary(&sim));
     }

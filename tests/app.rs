@@ -1599,3 +1599,117 @@ fn dragging_a_waypoint_marker_moves_the_waypoint_and_the_path_resolves() {
     assert_eq!(waypoints(&h), raised);
     assert_ne!(h.state().state.view.camera, camera, "the camera orbited");
 }
+
+#[test]
+fn fail_rotor_mid_run_is_an_event_of_the_scenario_and_quadsim_run_replays_the_apps_metrics() {
+    let dir = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("app-tests");
+    std::fs::create_dir_all(&dir).expect("tmp dir");
+    let path = dir.join("failed-rotor.toml");
+    let metrics_path = dir.join("failed-rotor-metrics.json");
+    let _ = std::fs::remove_file(&path);
+    let mut h = app("paper-tracking");
+    h.state_mut().state.sim.run_until(1.5).expect("flies");
+    let t = h.state().state.time();
+    click(&mut h, "Faults");
+    h.get_by_label("Fail rotor 2").click();
+    h.run_steps(2);
+    let event = quadsim::events::Event::Rotor {
+        at: t,
+        rotor: 2,
+        efficiency: 0.0,
+    };
+    let state = &h.state().state;
+    assert_eq!(
+        state.scenario.events,
+        vec![event.clone()],
+        "the event, at the time it was pressed"
+    );
+    assert_eq!(state.sim.scenario().events, vec![event.clone()]);
+    assert!(
+        state
+            .notice
+            .as_ref()
+            .is_some_and(|n| n.text.contains("rotor 2 failed")),
+        "{:?}",
+        state.notice
+    );
+    // The share link carries it.
+    let link = state.share_link().expect("a link");
+    let from_link = quadsim::share::scenario_from_url(&link).unwrap().unwrap();
+    assert_eq!(from_link.events, vec![event]);
+    // The "+" quadrotor cannot fly on three rotors: the app's run stops on a limit.
+    let stopped = h.state_mut().state.sim.run_until(40.0);
+    assert!(stopped.is_err(), "a failed rotor brings it down");
+    // The 3D view shows the failed rotor.
+    let frame = h.state().state.scene_frame();
+    let efficiency = frame.vehicle.expect("the vehicle").rotor_efficiency;
+    assert_eq!(efficiency, Some([1.0, 0.0, 1.0, 1.0]));
+    let app_metrics: serde_json::Value =
+        serde_json::from_str(&h.state().state.metrics_json().unwrap()).unwrap();
+    // Saved from the Files menu, the scenario replays the run in `quadsim run`.
+    click(&mut h, "Files");
+    h.get_by_label("scenario TOML")
+        .set_text_value_accesskit(&path.display().to_string());
+    h.run_steps(2);
+    h.state_mut().state.save_scenario_file();
+    assert!(path.exists(), "saved to {}", path.display());
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_quadsim"))
+        .arg("run")
+        .arg(&path)
+        .arg("--metrics")
+        .arg(&metrics_path)
+        .arg("-q")
+        .output()
+        .expect("quadsim runs");
+    assert!(!out.status.success(), "it diverges there too");
+    let text = String::from_utf8_lossy(&out.stderr);
+    assert!(text.contains("diverged at t = "), "{text}");
+    let cli_metrics: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&metrics_path).unwrap()).unwrap();
+    assert_eq!(cli_metrics, app_metrics, "the app's metrics, bit for bit");
+    assert_eq!(cli_metrics["success"], false);
+}
+
+#[test]
+fn the_faults_menu_pushes_weakens_delays_and_drops_a_payload_as_events() {
+    let mut h = app("paper-tracking");
+    h.state_mut().state.sim.run_until(1.0).expect("flies");
+    // A click in a menu closes it: each fault opens it again.
+    let press = |h: &mut Harness<'static, QuadsimApp>, label: &str| {
+        if h.query_by_label(label).is_none() {
+            click(h, "Faults");
+        }
+        h.get_by_label(label).click();
+        h.run_steps(2);
+    };
+    press(&mut h, "Set rotor");
+    press(&mut h, "Push");
+    press(&mut h, "Attach payload");
+    press(&mut h, "Set delay");
+    let kinds: Vec<&str> = h
+        .state()
+        .state
+        .scenario
+        .events
+        .iter()
+        .map(|e| e.kind())
+        .collect();
+    assert_eq!(kinds, ["rotor", "push", "payload", "delay"]);
+    h.state_mut().state.sim.run_until(1.5).expect("flies on");
+    let frame = h.state().state.scene_frame();
+    let vehicle = frame.vehicle.expect("the vehicle");
+    assert_eq!(vehicle.rotor_efficiency, Some([0.5, 1.0, 1.0, 1.0]));
+    assert_eq!(vehicle.payload, Some([0.0, 0.0, -0.05]));
+    press(&mut h, "Drop payload");
+    h.state_mut().state.sim.run_until(2.0).expect("flies on");
+    let frame = h.state().state.scene_frame();
+    assert_eq!(frame.vehicle.expect("the vehicle").payload, None, "dropped");
+    // The same run from the file: the same bits.
+    let s = h.state().state.scenario.clone();
+    let mut fresh = quadsim::sim::Simulation::new(&s).expect("builds");
+    fresh.run_until(2.0).expect("flies");
+    assert_eq!(
+        serde_json::to_string(&fresh.metrics()).unwrap(),
+        serde_json::to_string(&h.state().state.sim.metrics()).unwrap()
+    );
+}

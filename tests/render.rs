@@ -123,6 +123,7 @@ fn small_scene() -> (SceneFrame, OrbitCamera) {
             position: [0.2, 0.0, 1.0],
             euler: [0.3, -0.2, 0.6],
             pwm: [0.2, 0.5, 0.8, 1.0],
+            ..Default::default()
         }),
         disturbance_force: Some([1.5, 1.0, 0.5]),
         markers: vec![Marker {

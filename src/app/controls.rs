@@ -131,6 +131,7 @@ pub fn run_controls_ui(
             rects.observers_toggle = Some(r.rect);
         }
         super::ghost::ghost_toggle_ui(ui, state);
+        faults_menu_ui(ui, state);
         ui.separator();
         ui.menu_button("Presets", |ui| {
             for (name, text) in PRESETS {
@@ -171,6 +172,125 @@ pub fn run_controls_ui(
             state.view.show_help = !state.view.show_help;
         }
     });
+}
+
+/// The Faults menu: a fault acts at the current simulated time, as an event appended to the
+/// scenario (so a saved file, the share link and `quadsim run` replay it).
+fn faults_menu_ui(ui: &mut egui::Ui, state: &mut AppState) {
+    use crate::app::state::Fault;
+    let r = ui.menu_button("Faults", |ui| {
+        ui.label("at the current time, as an event of the scenario");
+        ui.horizontal(|ui| {
+            for rotor in 1..=4u64 {
+                if ui
+                    .button(format!("Fail rotor {rotor}"))
+                    .on_hover_text("its thrust and drag torque drop to 0 from now on")
+                    .clicked()
+                {
+                    state.inject(Fault::Rotor {
+                        rotor,
+                        efficiency: 0.0,
+                    });
+                }
+            }
+        });
+        let f = &mut state.view.faults;
+        let mut fault = None;
+        ui.horizontal(|ui| {
+            let l = ui.label("rotor");
+            ui.add(egui::DragValue::new(&mut f.rotor).range(1..=4))
+                .labelled_by(l.id);
+            let l = ui.label("at");
+            ui.add(
+                egui::DragValue::new(&mut f.efficiency_percent)
+                    .range(0.0..=100.0)
+                    .suffix(" %"),
+            )
+            .labelled_by(l.id);
+            if ui.button("Set rotor").clicked() {
+                fault = Some(Fault::Rotor {
+                    rotor: f.rotor,
+                    efficiency: f.efficiency_percent / 100.0,
+                });
+            }
+        });
+        ui.horizontal(|ui| {
+            let l = ui.label("force x, y, z [N]");
+            for k in 0..3 {
+                ui.add(
+                    egui::DragValue::new(&mut f.force[k])
+                        .range(-1e3..=1e3)
+                        .speed(0.1),
+                )
+                .labelled_by(l.id);
+            }
+            let l = ui.label("for");
+            ui.add(
+                egui::DragValue::new(&mut f.duration)
+                    .range(0.001..=100.0)
+                    .speed(0.01)
+                    .suffix(" s"),
+            )
+            .labelled_by(l.id);
+            if ui.button("Push").clicked() {
+                fault = Some(Fault::Push {
+                    force: f.force,
+                    duration: f.duration,
+                });
+            }
+        });
+        ui.horizontal(|ui| {
+            let l = ui.label("payload");
+            ui.add(
+                egui::DragValue::new(&mut f.payload_mass)
+                    .range(0.0..=100.0)
+                    .speed(0.01)
+                    .suffix(" kg"),
+            )
+            .labelled_by(l.id);
+            let l = ui.label("hung");
+            ui.add(
+                egui::DragValue::new(&mut f.payload_below)
+                    .range(0.0..=1.0)
+                    .speed(0.005)
+                    .suffix(" m below"),
+            )
+            .labelled_by(l.id);
+            if ui.button("Attach payload").clicked() {
+                fault = Some(Fault::Payload {
+                    mass: f.payload_mass,
+                    offset: [0.0, 0.0, -f.payload_below],
+                });
+            }
+            if ui.button("Drop payload").clicked() {
+                fault = Some(Fault::Payload {
+                    mass: 0.0,
+                    offset: [0.0; 3],
+                });
+            }
+        });
+        ui.horizontal(|ui| {
+            let l = ui.label("actuation delay");
+            ui.add(
+                egui::DragValue::new(&mut f.delay_ms)
+                    .range(0.0..=1000.0)
+                    .suffix(" ms"),
+            )
+            .labelled_by(l.id);
+            if ui.button("Set delay").clicked() {
+                fault = Some(Fault::Delay {
+                    actuation: f.delay_ms / 1e3,
+                });
+            }
+        });
+        if let Some(fault) = fault {
+            state.inject(fault);
+        }
+    });
+    name_widget(&r.response, "Faults");
+    r.response.on_hover_text(
+        "Faults: fail or weaken a rotor, push, attach or drop a payload, delay the actuation (now)",
+    );
 }
 
 /// The settings menu (a gear): the theme and which panels are shown.
@@ -215,6 +335,9 @@ fn settings_menu_ui(ui: &mut egui::Ui, state: &mut AppState) {
 /// The speed slider and the "max" switch.
 fn speed_ui(ui: &mut egui::Ui, controls: &mut RunControls) {
     let label = ui.label("Speed");
+    // A short slider (it is logarithmic: its length buys little precision), so that the
+    // toolbar fits one line at 1280 px.
+    ui.spacing_mut().slider_width = 60.0;
     ui.add_enabled(
         !controls.max_speed,
         egui::Slider::new(&mut controls.speed, SPEED_RANGE.0..=SPEED_RANGE.1)

@@ -321,6 +321,13 @@ impl Layer {
             Vec3::new(0.055, 0.055, 0.022) * s,
             color([0.78, 0.80, 0.84, 1.0]),
         );
+        // An attached payload: a small box where it sits, on a line from the body's centre.
+        if let Some(offset) = pose.payload {
+            let at = p + r * (Vec3::from(offset) * s);
+            let brown = [0.72, 0.52, 0.24, 1.0];
+            self.segment(p, at, color(brown), 3.0);
+            self.oriented_box(at, r, Vec3::splat(0.045 * s), color(brown));
+        }
         // Arms.
         for i in 0..4 {
             let d_body = rotor_direction_body(i, x_frame);
@@ -341,7 +348,27 @@ impl Layer {
             let u = pose.pwm[i];
             let disc_center = hub + bz * (0.018 * s);
             let radius = 0.085 * s;
-            self.cylinder(disc_center, bz, radius, 0.003 * s, color(pwm_colormap(u)));
+            // A weakened rotor's disc turns red with its loss; a failed one is crossed out.
+            let efficiency = pose.rotor_efficiency.map_or(1.0, |e| e[i].clamp(0.0, 1.0));
+            let disc = {
+                let c = pwm_colormap(u);
+                let red = [0.9, 0.08, 0.08, 1.0];
+                let k = 1.0 - efficiency;
+                [
+                    c[0] + (red[0] - c[0]) * k,
+                    c[1] + (red[1] - c[1]) * k,
+                    c[2] + (red[2] - c[2]) * k,
+                    1.0,
+                ]
+            };
+            self.cylinder(disc_center, bz, radius, 0.003 * s, color(disc));
+            if efficiency == 0.0 && tint.is_none() {
+                let lift = disc_center + bz * (0.006 * s);
+                let (a, b) = ((bx + by) * (0.8 * radius), (bx - by) * (0.8 * radius));
+                let red = [1.0, 0.1, 0.1, 1.0];
+                self.segment(lift - a, lift + a, red, 3.0);
+                self.segment(lift - b, lift + b, red, 3.0);
+            }
             // PWM bar: height proportional to the duty.
             let u01 = if u.is_finite() {
                 u.clamp(0.0, 1.0)

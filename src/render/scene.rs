@@ -81,6 +81,11 @@ pub struct VehiclePose {
     pub euler: [f32; 3],
     /// PWM duty of rotors 1..4 in [0, 1] (rotor 1 on -x body, 2 on +y, 3 on +x, 4 on -y: eq. 11).
     pub pwm: [f32; 4],
+    /// Each rotor's efficiency when any is weakened or failed (`[[events]] kind = "rotor"`): its
+    /// disc turns red as it weakens, and a failed one is crossed out. `None`: all healthy.
+    pub rotor_efficiency: Option<[f32; 4]>,
+    /// Where an attached payload sits, body frame, m (drawn hanging from the body).
+    pub payload: Option<[f32; 3]>,
 }
 
 /// A second run drawn translucent for comparison.
@@ -241,6 +246,7 @@ fn pose_of(rec: &Recording, i: usize) -> Option<VehiclePose> {
         position: to_f32(&s.position),
         euler: to_f32(&s.attitude),
         pwm: s.pwm.map(|u| u as f32),
+        ..Default::default()
     })
 }
 

@@ -541,6 +541,19 @@ impl Simulation {
             .collect()
     }
 
+    /// Appends `event` to the running scenario's events (live fault injection: the app's Faults
+    /// menu appends one at the current time), changing nothing else, so that a fresh run of the
+    /// resulting scenario flies the same bits. Refused, changing nothing, if the scenario with it
+    /// is invalid.
+    pub fn add_event(&mut self, event: crate::events::Event) -> Result<(), SimError> {
+        let mut s = self.scenario.clone();
+        s.events.push(event);
+        s.validate()?;
+        self.events = crate::events::EventSchedule::new(&s.events, self.dt);
+        self.scenario = s;
+        Ok(())
+    }
+
     /// Replaces the scenario while running: vehicle, reference, disturbance, controller gains, learning
     /// switches, probing, limits, record rate and dt take effect now, keeping the current state (the
     /// critic weights and observer states carry over). Returns the fields that only take effect after

@@ -172,6 +172,120 @@ pub struct ViewState {
     pub layout_reset_pending: bool,
     /// The waypoint (0-based) being dragged in the 3D view.
     pub dragging_waypoint: Option<usize>,
+    /// The Faults menu's fields.
+    pub faults: FaultInputs,
+}
+
+/// A fault injected from the app's Faults menu: an event at the current time.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Fault {
+    /// Rotor `rotor` (1 to 4) at `efficiency` (0: failed).
+    Rotor {
+        /// Which rotor.
+        rotor: u64,
+        /// Its thrust and torque fraction.
+        efficiency: f64,
+    },
+    /// A world-frame force for `duration` seconds.
+    Push {
+        /// Force, N.
+        force: [f64; 3],
+        /// How long, s.
+        duration: f64,
+    },
+    /// A payload of `mass` at `offset` (body frame); mass 0 drops it.
+    Payload {
+        /// Its mass, kg.
+        mass: f64,
+        /// Where it sits, m.
+        offset: [f64; 3],
+    },
+    /// An actuation delay from now, s (rounded to whole steps).
+    Delay {
+        /// The delay, s.
+        actuation: f64,
+    },
+}
+
+impl Fault {
+    /// Its event at time `at` on steps of `dt`.
+    pub fn event(&self, at: f64, dt: f64) -> crate::events::Event {
+        use crate::events::Event;
+        match *self {
+            Fault::Rotor { rotor, efficiency } => Event::Rotor {
+                at,
+                rotor,
+                efficiency,
+            },
+            Fault::Push { force, duration } => Event::Push {
+                at,
+                duration,
+                force,
+                torque: [0.0; 3],
+            },
+            Fault::Payload { mass, offset } => Event::Payload { at, mass, offset },
+            Fault::Delay { actuation } => Event::Delay {
+                at,
+                actuation: (actuation / dt).round().max(0.0) * dt,
+                sensing: 0.0,
+            },
+        }
+    }
+
+    /// In words, for the status bar.
+    pub fn describe(&self) -> String {
+        match *self {
+            Fault::Rotor {
+                rotor,
+                efficiency: 0.0,
+            } => format!("rotor {rotor} failed"),
+            Fault::Rotor { rotor, efficiency } => {
+                format!("rotor {rotor} at {:.0} %", 100.0 * efficiency)
+            }
+            Fault::Push { force, duration } => format!(
+                "push of [{:.1}, {:.1}, {:.1}] N for {duration} s",
+                force[0], force[1], force[2]
+            ),
+            Fault::Payload { mass: 0.0, .. } => "payload dropped".into(),
+            Fault::Payload { mass, .. } => format!("payload of {mass} kg attached"),
+            Fault::Delay { actuation } => {
+                format!("actuation delay {:.0} ms", 1e3 * actuation)
+            }
+        }
+    }
+}
+
+/// The Faults menu's fields.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FaultInputs {
+    /// The rotor of "Set rotor".
+    pub rotor: u64,
+    /// Its efficiency, %.
+    pub efficiency_percent: f64,
+    /// The push's force, N (world frame).
+    pub force: [f64; 3],
+    /// How long it lasts, s.
+    pub duration: f64,
+    /// The payload's mass, kg.
+    pub payload_mass: f64,
+    /// How far below the centre it hangs, m.
+    pub payload_below: f64,
+    /// The actuation delay, ms.
+    pub delay_ms: f64,
+}
+
+impl Default for FaultInputs {
+    fn default() -> Self {
+        Self {
+            rotor: 1,
+            efficiency_percent: 50.0,
+            force: [5.0, 0.0, 0.0],
+            duration: 0.2,
+            payload_mass: 0.5,
+            payload_below: 0.05,
+            delay_ms: 20.0,
+        }
+    }
 }
 
 /// A scenario waiting to replace one with unsaved edits until the user says to discard them.
@@ -259,6 +373,7 @@ impl AppState {
                 jump_text: String::new(),
                 layout_reset_pending: false,
                 dragging_waypoint: None,
+                faults: FaultInputs::default(),
             },
             notice,
             page_url: crate::share::LOCAL_PAGE_URL.into(),
@@ -518,6 +633,29 @@ impl AppState {
         }
     }
 
+    /// Injects a fault now: appends its event at the current simulated time to the scenario (and
+    /// to the tuning panel's draft and the comparison run), so that the share link, a saved file
+    /// and `quadsim run` replay the run bit for bit. A fault the scenario refuses (a delay that is
+    /// not a whole number of steps, say) changes nothing and says why.
+    pub fn inject(&mut self, fault: Fault) {
+        let at = self.sim.time();
+        let event = fault.event(at, self.sim.dt());
+        match self.sim.add_event(event.clone()) {
+            Ok(()) => {
+                self.scenario.events.push(event.clone());
+                self.draft.scenario.events.push(event);
+                if let Some(g) = &mut self.ghost {
+                    g.apply_live(&self.scenario);
+                }
+                self.set_info(format!(
+                    "{} at t = {at:.3} s (an event of the scenario: saved files and links replay it)",
+                    fault.describe()
+                ));
+            }
+            Err(e) => self.set_error(format!("{}: {e}", fault.describe())),
+        }
+    }
+
     /// The learning phase, in words.
     pub fn learning_phase(&self) -> &'static str {
         if !self.scenario.controller.learns() {
@@ -599,6 +737,18 @@ impl AppState {
             });
         }
         let shown = index.or(rec.len().checked_sub(1));
+        // The faults at the shown instant, from the scenario's events (a weakened or failed
+        // rotor, a payload): what the 3D view marks on the vehicle.
+        if let (Some(sample), Some(vehicle)) = (
+            shown.and_then(|i| rec.samples.get(i)),
+            frame.vehicle.as_mut(),
+        ) && let Some(events) =
+            crate::events::EventSchedule::new(&self.scenario.events, self.sim.dt())
+        {
+            let now = events.state_at(sample.t);
+            vehicle.rotor_efficiency = now.efficiency.map(|e| e.map(|x| x as f32).into());
+            vehicle.payload = now.payload.map(|p| p.offset.map(|x| x as f32).into());
+        }
         if let Some(sample) = shown.and_then(|i| rec.samples.get(i))
             && let Some(wind) = super::wind_view::wind_at(&self.scenario, sample)
         {

@@ -38,6 +38,8 @@
 //!               "vehicle.preset=hummingbird": {...}, ... },  // headers and choices on screen,
 //!                                     // and the options of an open choice
 //!     waypoint_markers: [{x, y} | null, ...],  // the 3D view's waypoint markers
+//!     faults: { "menu": {...}, "Fail rotor 2": {...}, "Set rotor": {...}, ... },  // the
+//!                                     // Faults menu, and its buttons while it is open
 //!   },
 //!   loaded_recording_samples: 0,      // rows of an opened recording CSV
 //!   sweep: null | { name, rows, total, failed, selected, error },  // the sweep results window
@@ -124,6 +126,8 @@ pub struct PublishedControls {
     pub tuning: BTreeMap<String, CssRect>,
     /// Where the 3D view draws each waypoint's marker (`null`: behind the camera).
     pub waypoint_markers: Vec<Option<CssPoint>>,
+    /// The Faults menu (`"menu"`) and, while it is open, its buttons by label.
+    pub faults: BTreeMap<String, CssRect>,
 }
 
 /// The docked panes.

@@ -131,7 +131,7 @@ pub fn run_controls_ui(
             rects.observers_toggle = Some(r.rect);
         }
         super::ghost::ghost_toggle_ui(ui, state);
-        faults_menu_ui(ui, state);
+        faults_menu_ui(ui, state, rects);
         ui.separator();
         ui.menu_button("Presets", |ui| {
             for (name, text) in PRESETS {
@@ -176,17 +176,18 @@ pub fn run_controls_ui(
 
 /// The Faults menu: a fault acts at the current simulated time, as an event appended to the
 /// scenario (so a saved file, the share link and `quadsim run` replay it).
-fn faults_menu_ui(ui: &mut egui::Ui, state: &mut AppState) {
+fn faults_menu_ui(ui: &mut egui::Ui, state: &mut AppState, rects: &mut ControlRects) {
     use crate::app::state::Fault;
+    rects.faults.clear();
     let r = ui.menu_button("Faults", |ui| {
         ui.label("at the current time, as an event of the scenario");
         ui.horizontal(|ui| {
             for rotor in 1..=4u64 {
-                if ui
+                let b = ui
                     .button(format!("Fail rotor {rotor}"))
-                    .on_hover_text("its thrust and drag torque drop to 0 from now on")
-                    .clicked()
-                {
+                    .on_hover_text("its thrust and drag torque drop to 0 from now on");
+                rects.faults.insert(format!("Fail rotor {rotor}"), b.rect);
+                if b.clicked() {
                     state.inject(Fault::Rotor {
                         rotor,
                         efficiency: 0.0,
@@ -207,7 +208,9 @@ fn faults_menu_ui(ui: &mut egui::Ui, state: &mut AppState) {
                     .suffix(" %"),
             )
             .labelled_by(l.id);
-            if ui.button("Set rotor").clicked() {
+            let b = ui.button("Set rotor");
+            rects.faults.insert("Set rotor".into(), b.rect);
+            if b.clicked() {
                 fault = Some(Fault::Rotor {
                     rotor: f.rotor,
                     efficiency: f.efficiency_percent / 100.0,
@@ -232,7 +235,9 @@ fn faults_menu_ui(ui: &mut egui::Ui, state: &mut AppState) {
                     .suffix(" s"),
             )
             .labelled_by(l.id);
-            if ui.button("Push").clicked() {
+            let b = ui.button("Push");
+            rects.faults.insert("Push".into(), b.rect);
+            if b.clicked() {
                 fault = Some(Fault::Push {
                     force: f.force,
                     duration: f.duration,
@@ -256,13 +261,17 @@ fn faults_menu_ui(ui: &mut egui::Ui, state: &mut AppState) {
                     .suffix(" m below"),
             )
             .labelled_by(l.id);
-            if ui.button("Attach payload").clicked() {
+            let b = ui.button("Attach payload");
+            rects.faults.insert("Attach payload".into(), b.rect);
+            if b.clicked() {
                 fault = Some(Fault::Payload {
                     mass: f.payload_mass,
                     offset: [0.0, 0.0, -f.payload_below],
                 });
             }
-            if ui.button("Drop payload").clicked() {
+            let b = ui.button("Drop payload");
+            rects.faults.insert("Drop payload".into(), b.rect);
+            if b.clicked() {
                 fault = Some(Fault::Payload {
                     mass: 0.0,
                     offset: [0.0; 3],
@@ -277,7 +286,9 @@ fn faults_menu_ui(ui: &mut egui::Ui, state: &mut AppState) {
                     .suffix(" ms"),
             )
             .labelled_by(l.id);
-            if ui.button("Set delay").clicked() {
+            let b = ui.button("Set delay");
+            rects.faults.insert("Set delay".into(), b.rect);
+            if b.clicked() {
                 fault = Some(Fault::Delay {
                     actuation: f.delay_ms / 1e3,
                 });
@@ -288,6 +299,7 @@ fn faults_menu_ui(ui: &mut egui::Ui, state: &mut AppState) {
         }
     });
     name_widget(&r.response, "Faults");
+    rects.faults.insert("menu".into(), r.response.rect);
     r.response.on_hover_text(
         "Faults: fail or weaken a rotor, push, attach or drop a payload, delay the actuation (now)",
     );

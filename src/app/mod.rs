@@ -89,6 +89,9 @@ pub struct ControlRects {
     pub tuning: std::collections::BTreeMap<String, egui::Rect>,
     /// Where the 3D view draws each waypoint's marker (`None`: behind the camera).
     pub waypoint_markers: Vec<Option<egui::Pos2>>,
+    /// The Faults menu (`"menu"`) and, while it is open, its buttons by label
+    /// (`"Fail rotor 2"`, `"Set rotor"`, `"Push"`, ...).
+    pub faults: std::collections::BTreeMap<String, egui::Rect>,
 }
 
 /// The 3D renderer the app draws its view with, as the window or eframe hands it over.
@@ -269,6 +272,12 @@ impl QuadsimApp {
                 tuning: self
                     .rects
                     .tuning
+                    .iter()
+                    .filter_map(|(k, r)| Some((k.clone(), rect(Some(*r))?)))
+                    .collect(),
+                faults: self
+                    .rects
+                    .faults
                     .iter()
                     .filter_map(|(k, r)| Some((k.clone(), rect(Some(*r))?)))
                     .collect(),

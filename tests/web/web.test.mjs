@@ -358,6 +358,65 @@ test('the preset picker and a dragged waypoint go into the link, which flies the
   }
 });
 
+// A fault injected from the Faults menu mid-run is an event of the scenario: the link carries it
+// and the native run of that link gives the page's metrics, bit for bit.
+test('a rotor weakened from the Faults menu mid-run goes into the link, which flies the same bits natively', { timeout: 2 * LONG }, async () => {
+  const toml = [
+    'name = "web-test-fault"',
+    'seed = 7',
+    '',
+    '[disturbance]',
+    'kind = "none"',
+    '',
+    '[controller]',
+    'kind = "se3"',
+    '',
+    '[run]',
+    'duration = 6.0',
+    'steady_window_start = 3.0',
+    '',
+  ].join('\n');
+  let final;
+  await withPage(linkForScenario(server.url, toml), async (page) => {
+    await page.setViewportSize({ width: 1280, height: 800 });
+    let s = await waitForState(page, (s) => s.frame > 2 && s.controls.faults && s.controls.faults.menu);
+    assert.equal(s.error, null);
+    if (!s.running) await clickControl(page, 'play_pause');
+    s = await waitForState(page, (s) => s.t > 0.5);
+    // Paused mid-run, the fault goes in at the paused time; then the run goes on.
+    await clickControl(page, 'play_pause');
+    s = await waitForState(page, (s) => !s.running);
+    assert.ok(s.t < 6.0, `paused mid-run at ${s.t}`);
+    await clickRect(page, s.controls.faults.menu);
+    s = await waitForState(page, (s) => s.controls.faults['Set rotor']);
+    const before = s.link;
+    await clickRect(page, s.controls.faults['Set rotor']);
+    s = await waitForState(page, (s, before) => s.link !== before, before);
+    const flown = scenarioFromLink(s.link);
+    assert.match(flown, /kind = "rotor"/);
+    assert.match(flown, /efficiency = 0\.5/);
+    const at = Number(/at = ([0-9.e+-]+)/.exec(flown)[1]);
+    assert.ok(Math.abs(at - s.t) < 1e-9 && at < 6.0, `the event at the paused time ${s.t}: ${at}`);
+    await clickControl(page, 'play_pause');
+    final = await waitForState(page, (s, at) => s.running === false && s.t > at, at, 90_000);
+  });
+  if (process.env.QUADSIM_BIN) {
+    const dir = fs.mkdtempSync(path.join(os.tmpdir(), 'quadsim-native-'));
+    const out = path.join(dir, 'metrics.json');
+    // A run that breaks a limit still writes its metrics (and exits non-zero).
+    try {
+      execFileSync(process.env.QUADSIM_BIN, ['run', '--quiet', '--url', final.link, '--metrics', out], { stdio: 'pipe' });
+    } catch (e) {
+      assert.match(String(e.stderr), /diverged/);
+    }
+    const native = JSON.parse(fs.readFileSync(out, 'utf8'));
+    fs.rmSync(dir, { recursive: true, force: true });
+    for (const [name, value] of Object.entries(native)) {
+      assert.deepStrictEqual(final.metrics[name], value, `metric ${name}: web vs native`);
+    }
+  }
+});
+
 test('copy link puts the running scenario on the clipboard', { timeout: LONG }, async () => {
   await browser.context.grantPermissions(['clipboard-read', 'clipboard-write'], { origin: server.url });
   await withPage(`${server.url}?webgl`, async (page) => {

@@ -1713,3 +1713,87 @@ fn the_faults_menu_pushes_weakens_delays_and_drops_a_payload_as_events() {
         serde_json::to_string(&h.state().state.sim.metrics()).unwrap()
     );
 }
+
+#[test]
+fn a_benchmark_folder_opens_in_the_sweep_window_with_its_report_and_families() {
+    let dir = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("app-benchmark");
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("tmp dir");
+    let suite = dir.join("tiny.toml");
+    std::fs::write(
+        &suite,
+        r#"
+name = "tiny"
+base = "paper-tracking"
+trials = 2
+controllers = ["pd", "se3"]
+trajectories = ["hover"]
+[parameters]
+disturbance.kind = "none"
+run.duration = 2
+run.steady_window_start = 1
+[[families]]
+name = "force"
+intensities = [0, 10]
+events = [{ kind = "push", at = 0.5, duration = 1.0 }]
+[families.parameters]
+"events[0].force[0]" = { per_intensity = 1 }
+[[families]]
+name = "noise"
+intensities = [0, 4]
+[families.parameters]
+sensors.position = { per_intensity = 0.01 }
+"#,
+    )
+    .unwrap();
+    let out = dir.join("out");
+    let run = std::process::Command::new(env!("CARGO_BIN_EXE_quadsim"))
+        .arg("benchmark")
+        .arg(&suite)
+        .arg("--out")
+        .arg(&out)
+        .arg("-q")
+        .output()
+        .expect("quadsim runs");
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let mut h = app("paper-tracking");
+    click(&mut h, "Files");
+    h.get_by_label("sweep results folder")
+        .set_text_value_accesskit(&out.display().to_string());
+    h.run_steps(2);
+    h.get_by_label("Open sweep results").click();
+    h.run_steps(3);
+    h.get_by_label("Benchmark report");
+    h.get_by_label_contains("Where each controller's success rate falls below 50 %");
+    let shown = |h: &Harness<'static, QuadsimApp>| {
+        h.state()
+            .sweep
+            .opened
+            .as_ref()
+            .map(|o| o.results.meta.name.clone())
+    };
+    assert_eq!(shown(&h).as_deref(), Some("tiny-force"), "the first family");
+    h.get_by_label("noise").click();
+    h.run_steps(3);
+    assert_eq!(
+        shown(&h).as_deref(),
+        Some("tiny-noise"),
+        "the family clicked"
+    );
+    // A trial of a family flies from its folder's sweep file alone, events included.
+    let sample = std::process::Command::new(env!("CARGO_BIN_EXE_quadsim"))
+        .arg("sweep")
+        .arg(out.join("force").join("sweep.toml"))
+        .args(["--sample", "3", "--print"])
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&sample.stdout);
+    assert!(
+        text.contains("[[events]]") && text.contains("kind = \"push\""),
+        "{text}"
+    );
+}

@@ -145,7 +145,7 @@ fn a_failed_rotor_brings_the_paper_controller_down_and_the_run_says_when() {
 }
 
 #[test]
-fn events_round_trip_through_the_file_and_the_share_link_bit_for_bit() {
+fn events_of_every_kind_round_trip_through_the_file_and_the_share_link_bit_for_bit() {
     let mut s = Scenario::builtin("paper-tracking").expect("built-in");
     s.run.duration = 4.0;
     s.run.steady_window_start = Some(2.0);
@@ -160,6 +160,21 @@ fn events_round_trip_through_the_file_and_the_share_link_bit_for_bit() {
             duration: 0.25,
             force: [0.5, 0.0, -0.2],
             torque: [0.0, 0.01, 0.0],
+        },
+        Event::Payload {
+            at: 2.5,
+            mass: 0.3,
+            offset: [0.02, -0.01, -0.05],
+        },
+        Event::Delay {
+            at: 3.0,
+            actuation: 0.004,
+            sensing: 0.002,
+        },
+        Event::Payload {
+            at: 3.5,
+            mass: 0.0,
+            offset: [0.0; 3],
         },
     ];
     let text = s.to_toml_string().expect("writes");
@@ -178,10 +193,15 @@ fn events_round_trip_through_the_file_and_the_share_link_bit_for_bit() {
     let bits = run(&s);
     assert_eq!(run(&back), bits);
     assert_eq!(run(&from_link), bits);
-    // The events changed the run.
+    // The events changed the run, each of them.
     let mut calm = s.clone();
     calm.events.clear();
     assert_ne!(run(&calm), bits);
+    for k in 0..4 {
+        let mut fewer = s.clone();
+        fewer.events.remove(k);
+        assert_ne!(run(&fewer), bits, "without event {k}");
+    }
     // A sample with events flies alone in a sweep (the lanes do not model them).
     let mut sim = Simulation::new(&s).unwrap();
     sim.set_sweep_mode(true);

@@ -266,6 +266,7 @@ impl SweepView {
         if let Err(e) = &o.spec {
             ui.colored_label(ui.visuals().warn_fg_color, e);
         }
+        self.benchmark_ui(ui);
         ui.separator();
         self.summary_ui(ui);
         ui.separator();
@@ -273,6 +274,46 @@ impl SweepView {
         ui.separator();
         self.fly_ui(ui, state);
         self.table_ui(ui);
+    }
+
+    /// A benchmark family's folder: the benchmark's report and a button per family (the shown one
+    /// selected) that opens it in the window.
+    fn benchmark_ui(&mut self, ui: &mut egui::Ui) {
+        let Some(report) = self.opened.as_ref().and_then(|o| o.benchmark.clone()) else {
+            return;
+        };
+        let current = self
+            .opened
+            .as_ref()
+            .map(|o| o.origin.clone())
+            .unwrap_or_default();
+        let mut open_family = None;
+        egui::CollapsingHeader::new("Benchmark report")
+            .default_open(true)
+            .show(ui, |ui| {
+                ui.horizontal_wrapped(|ui| {
+                    ui.label("family");
+                    for f in &report.families {
+                        let dir = report.dir.join(f);
+                        let shown = dir.display().to_string() == current;
+                        if ui.selectable_label(shown, f).clicked() && !shown {
+                            open_family = Some(dir);
+                        }
+                    }
+                });
+                egui::ScrollArea::both()
+                    .id_salt("benchmark report")
+                    .max_height(220.0)
+                    .show(ui, |ui| {
+                        ui.add(
+                            egui::Label::new(egui::RichText::new(&report.text).monospace())
+                                .wrap_mode(egui::TextWrapMode::Extend),
+                        );
+                    });
+            });
+        if let Some(dir) = open_family {
+            self.show(crate::sweep::folder::OpenedSweep::open_dir(&dir).map_err(|e| e.to_string()));
+        }
     }
 
     /// Per group: samples, failures and the chosen metric's median, p5, p95 and worst.

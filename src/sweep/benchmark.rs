@@ -251,7 +251,13 @@ impl Suite {
                 "description".into(),
                 toml::Value::String(description.into()),
             );
-            t.insert("base".into(), toml::Value::String(file.base.clone()));
+            // The base is the folder's own base.toml (the suite's base with the family's
+            // events, which the runner writes beside the sweep file), so that
+            // `quadsim sweep FAMILY/sweep.toml --sample K` draws the family's trial.
+            t.insert(
+                "base".into(),
+                toml::Value::String(super::results::BASE_FILE.into()),
+            );
             t.insert("seed".into(), toml::Value::Integer(file.seed as i64));
             t.insert("samples".into(), toml::Value::Integer(trials as i64));
             t.insert(

@@ -31,6 +31,49 @@ pub struct OpenedSweep {
     /// An upload's other files by name (the base scenario's own weights file, say): with no
     /// file system to find it in, [`Self::scenario_of`] takes the weights from here.
     pub attachments: Vec<(String, String)>,
+    /// When the folder is a family of a benchmark (`quadsim benchmark`'s results folder holds
+    /// one per family beside its report): the report and the other families.
+    pub benchmark: Option<BenchmarkReport>,
+}
+
+/// A benchmark's report and its families' folders, beside which a family's folder lies.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BenchmarkReport {
+    /// The benchmark's results folder.
+    pub dir: PathBuf,
+    /// Its `report.md`.
+    pub text: String,
+    /// Its families, in the suite's order (each a results folder `dir/NAME`).
+    pub families: Vec<String>,
+}
+
+impl BenchmarkReport {
+    /// The report of the benchmark folder `dir`, if it is one (it holds `report.md` and
+    /// `suite.toml`).
+    pub fn of_dir(dir: &Path) -> Option<Self> {
+        use super::benchmark::{REPORT_FILE, SUITE_FILE};
+        let text = read_text_limited(
+            &dir.join(REPORT_FILE),
+            MAX_SCENARIO_FILE_BYTES,
+            "benchmark report",
+        )
+        .ok()?;
+        let suite_text =
+            read_text_limited(&dir.join(SUITE_FILE), MAX_SCENARIO_FILE_BYTES, "suite").ok()?;
+        let suite =
+            super::benchmark::Suite::from_toml_str(&suite_text, SUITE_FILE, Some(dir)).ok()?;
+        let families = suite
+            .families
+            .iter()
+            .map(|f| f.name.clone())
+            .filter(|n| dir.join(n).join(META_FILE).is_file())
+            .collect();
+        Some(Self {
+            dir: dir.to_path_buf(),
+            text,
+            families,
+        })
+    }
 }
 
 fn missing(origin: &str, name: &str) -> ScenarioError {
@@ -52,6 +95,13 @@ impl OpenedSweep {
         } else {
             path.to_path_buf()
         };
+        // A benchmark's folder: its first family, with the report.
+        if !dir.join(META_FILE).is_file()
+            && let Some(report) = BenchmarkReport::of_dir(&dir)
+            && let Some(first) = report.families.first()
+        {
+            return Self::open_dir(&dir.join(first));
+        }
         let mut files = Vec::new();
         for (name, max, what) in [
             (META_FILE, MAX_SCENARIO_FILE_BYTES, "sweep metadata file"),
@@ -65,7 +115,9 @@ impl OpenedSweep {
             }
             files.push((name.to_string(), read_text_limited(&p, max, what)?));
         }
-        Self::from_files(&dir.display().to_string(), &files, Some(&dir))
+        let mut opened = Self::from_files(&dir.display().to_string(), &files, Some(&dir))?;
+        opened.benchmark = dir.parent().and_then(BenchmarkReport::of_dir);
+        Ok(opened)
     }
 
     /// A results folder from its files' texts, by file name (`results.csv`, `sweep.json`, and
@@ -126,6 +178,7 @@ impl OpenedSweep {
             spec,
             warning,
             attachments,
+            benchmark: None,
         })
     }
 

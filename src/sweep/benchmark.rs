@@ -669,8 +669,9 @@ const PALETTE: [&str; 10] = [
     "#7f7f7f", "#bcbd22",
 ];
 
-/// The panels of one figure: per family, per controller, the points (intensity, value).
-type Panels = Vec<(String, Vec<Vec<(f64, f64)>>)>;
+/// The panels of one figure: per family, per controller, the points (intensity, value) and, for
+/// a distribution, the band (p5, p95) about each.
+type Panels = Vec<(String, Vec<Vec<(f64, f64, Option<(f64, f64)>)>>)>;
 
 fn svg_panels(suite: &Suite, panels: &Panels, y_label: &str, y: (f64, f64), log: bool) -> String {
     let (cols, w, h) = (2usize, 420.0, 260.0);
@@ -747,6 +748,28 @@ fn svg_panels(suite: &Suite, panels: &Panels, y_label: &str, y: (f64, f64), log:
             ox + 12.0,
             (t + b) / 2.0
         );
+        // The bands first, translucent, under every line.
+        for (ci, line) in lines.iter().enumerate() {
+            let band: Vec<(f64, f64, f64)> = line
+                .iter()
+                .filter_map(|(x, _, b)| b.map(|(lo, hi)| (*x, lo, hi)))
+                .collect();
+            if band.len() < 2 {
+                continue;
+            }
+            let colour = PALETTE[ci % PALETTE.len()];
+            let upper = band
+                .iter()
+                .map(|(x, _, hi)| format!("{:.1},{:.1}", px(*x), py(*hi)));
+            let lower = band
+                .iter()
+                .rev()
+                .map(|(x, lo, _)| format!("{:.1},{:.1}", px(*x), py(*lo)));
+            s += &format!(
+                "<polygon points=\"{}\" fill=\"{colour}\" fill-opacity=\"0.12\" stroke=\"none\"/>\n",
+                upper.chain(lower).collect::<Vec<_>>().join(" ")
+            );
+        }
         for (ci, line) in lines.iter().enumerate() {
             if line.is_empty() {
                 continue;
@@ -754,13 +777,13 @@ fn svg_panels(suite: &Suite, panels: &Panels, y_label: &str, y: (f64, f64), log:
             let colour = PALETTE[ci % PALETTE.len()];
             let points: Vec<String> = line
                 .iter()
-                .map(|(x, v)| format!("{:.1},{:.1}", px(*x), py(*v)))
+                .map(|(x, v, _)| format!("{:.1},{:.1}", px(*x), py(*v)))
                 .collect();
             s += &format!(
                 "<polyline points=\"{}\" fill=\"none\" stroke=\"{colour}\" stroke-width=\"1.8\"/>\n",
                 points.join(" ")
             );
-            for (x, v) in line {
+            for (x, v, _) in line {
                 s += &format!(
                     "<circle cx=\"{:.1}\" cy=\"{:.1}\" r=\"2.5\" fill=\"{colour}\"/>\n",
                     px(*x),
@@ -797,7 +820,7 @@ fn success_svg(suite: &Suite, families: &[FamilyResults<'_>]) -> String {
                     f.family
                         .intensities
                         .iter()
-                        .filter_map(|i| f.success_rate(c, *i).map(|s| (*i, 100.0 * s)))
+                        .filter_map(|i| f.success_rate(c, *i).map(|s| (*i, 100.0 * s, None)))
                         .collect()
                 })
                 .collect();
@@ -820,7 +843,8 @@ fn rmse_svg(suite: &Suite, families: &[FamilyResults<'_>]) -> String {
                         .iter()
                         .filter_map(|i| {
                             let v = f.rms_of_successes(c, *i);
-                            quantile(&v, 0.5).map(|m| (*i, m))
+                            let band = quantile(&v, 0.05).zip(quantile(&v, 0.95));
+                            quantile(&v, 0.5).map(|m| (*i, m, band))
                         })
                         .collect()
                 })
@@ -832,7 +856,7 @@ fn rmse_svg(suite: &Suite, families: &[FamilyResults<'_>]) -> String {
     svg_panels(
         suite,
         &panels,
-        "median RMSE of the successes, m",
+        "RMSE of the successes (median, p5-p95), m",
         (0.001, success_rms),
         true,
     )

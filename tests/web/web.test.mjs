@@ -372,8 +372,8 @@ test('a rotor weakened from the Faults menu mid-run goes into the link, which fl
     'kind = "se3"',
     '',
     '[run]',
-    'duration = 6.0',
-    'steady_window_start = 3.0',
+    'duration = 12.0',
+    'steady_window_start = 6.0',
     '',
   ].join('\n');
   let final;
@@ -382,11 +382,12 @@ test('a rotor weakened from the Faults menu mid-run goes into the link, which fl
     let s = await waitForState(page, (s) => s.frame > 2 && s.controls.faults && s.controls.faults.menu);
     assert.equal(s.error, null);
     if (!s.running) await clickControl(page, 'play_pause');
-    s = await waitForState(page, (s) => s.t > 0.5);
-    // Paused mid-run, the fault goes in at the paused time; then the run goes on.
-    await clickControl(page, 'play_pause');
+    s = await waitForState(page, (s) => s.t > 0.2);
+    // Paused at once (a loaded machine may have flown seconds by now), the fault goes in at the
+    // paused time; then the run goes on to its end.
+    if (s.running) await clickControl(page, 'play_pause');
     s = await waitForState(page, (s) => !s.running);
-    assert.ok(s.t < 6.0, `paused mid-run at ${s.t}`);
+    assert.ok(s.t < 12.0, `paused before the end: ${s.t}`);
     await clickRect(page, s.controls.faults.menu);
     s = await waitForState(page, (s) => s.controls.faults['Set rotor']);
     const before = s.link;
@@ -396,7 +397,7 @@ test('a rotor weakened from the Faults menu mid-run goes into the link, which fl
     assert.match(flown, /kind = "rotor"/);
     assert.match(flown, /efficiency = 0\.5/);
     const at = Number(/at = ([0-9.e+-]+)/.exec(flown)[1]);
-    assert.ok(Math.abs(at - s.t) < 1e-9 && at < 6.0, `the event at the paused time ${s.t}: ${at}`);
+    assert.ok(Math.abs(at - s.t) < 1e-9 && at < 12.0, `the event at the paused time ${s.t}: ${at}`);
     await clickControl(page, 'play_pause');
     final = await waitForState(page, (s, at) => s.running === false && s.t > at, at, 90_000);
   });
